@@ -12,7 +12,7 @@ import numpy as np
 
 from controllers.lqg import LQGController
 from controllers.registry import CONTROLLERS, make_controller
-from railmr_mj.params import default_params
+from railmr_mj.model.params import default_params
 
 
 def step_cost(ctrl, n: int = 3000, repeats: int = 5) -> float:

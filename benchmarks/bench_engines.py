@@ -10,9 +10,9 @@ import argparse
 import statistics
 import time
 
-from railmr_mj.params import default_params
-from railmr_mj.simulation import Scenario, simulate
-from railmr_mj.track import random_track_for_run
+from railmr_mj.model.params import default_params
+from railmr_mj.model.track import random_track_for_run
+from railmr_mj.sim.scenario import Scenario, simulate
 
 
 def measure(engine: str, mode: str, duration: float, repeats: int, dt: float) -> list[float]:
@@ -32,7 +32,7 @@ def bare_mj_step(duration: float, dt: float, repeats: int) -> list[float]:
     """Bare mj_step on the same model and step: the floor a MuJoCo engine cannot beat."""
     import mujoco
 
-    from railmr_mj.mujoco_model import load_model
+    from railmr_mj.sim.mujoco.model import load_model
 
     model, _ = load_model(default_params(), config="mr")
     model.opt.timestep = dt

@@ -12,9 +12,9 @@ import argparse
 
 import numpy as np
 
-from railmr_mj.params import default_params
-from railmr_mj.simulation import Scenario, simulate
-from railmr_mj.track import random_track_for_run
+from railmr_mj.model.params import default_params
+from railmr_mj.model.track import random_track_for_run
+from railmr_mj.sim.scenario import Scenario, simulate
 
 DTS = (1e-3, 5e-4, 2.5e-4, 1e-4)
 

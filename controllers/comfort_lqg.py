@@ -35,8 +35,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from railmr_mj.analytic import StateSpace, passenger_matrix
-from railmr_mj.params import Params
+from railmr_mj.model.analytic import StateSpace, passenger_matrix
+from railmr_mj.model.params import Params
 
 from .lqg import LQGController
 
@@ -53,7 +53,7 @@ def comfort_gain(ss: StateSpace, P: np.ndarray, rho: float = COMFORT_RHO) -> np.
     ss : StateSpace
         The "mr" plant (csz = 0; the damper forces are u).
     P : ndarray, (4, 9)
-        Passenger-point matrix (Equation 23), :func:`railmr_mj.analytic.passenger_matrix`.
+        Passenger-point matrix (Equation 23), :func:`railmr_mj.model.analytic.passenger_matrix`.
     rho : float
         Weight on the desired forces ((m/s²)²/N²), > 0.
     """

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from railmr_mj.params import DamperControllerParams
+from railmr_mj.model.params import DamperControllerParams
 
 __all__ = ["signum_voltage", "DamperController"]
 

@@ -45,8 +45,8 @@ from typing import Callable, Literal, NamedTuple
 import numpy as np
 import scipy.linalg
 
-from railmr_mj.analytic import StateSpace, build_matrices, state_space
-from railmr_mj.params import Params
+from railmr_mj.model.analytic import StateSpace, build_matrices, state_space
+from railmr_mj.model.params import Params
 
 from .damper_controller import signum_voltage
 

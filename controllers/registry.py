@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from railmr_mj.params import Params
+from railmr_mj.model.params import Params
 
 from .base import Controller
 from .comfort_lqg import make as _comfort

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from railmr_mj import analytic as an
-from railmr_mj.params import default_params, load_params
+from railmr_mj.model import analytic as an
+from railmr_mj.model.params import default_params, load_params
 
 
 @pytest.fixture(scope="module")

@@ -7,12 +7,12 @@ import sys
 import numpy as np
 import pytest
 
-from railmr_mj.analytic import build_matrices
-from railmr_mj.params import default_params
+from railmr_mj.model.analytic import build_matrices
+from railmr_mj.model.params import default_params
 
 
 def railmr(*args):
-    return subprocess.run([sys.executable, "-m", "railmr_mj.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", *args], capture_output=True, text=True)
 
 
 def test_matrices_json_equals_the_model():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from controllers.damper_controller import DamperController, signum_voltage
-from railmr_mj.damper_demo import figure4_demo
-from railmr_mj.params import default_params
+from railmr_mj.model.params import default_params
+from railmr_mj.reproduction.damper_demo import figure4_demo
 
 CP = default_params().damper_controller  # N = 6, k = 5e-4, vmax = 12 V
 

@@ -27,10 +27,10 @@ from controllers.lqg import (
     lqr_gain,
     paper_weights,
 )
-from railmr_mj.analytic import build_matrices, state_space
-from railmr_mj.params import default_params
-from railmr_mj.simulation import Scenario, simulate
-from railmr_mj.track import random_track_for_run
+from railmr_mj.model.analytic import build_matrices, state_space
+from railmr_mj.model.params import default_params
+from railmr_mj.model.track import random_track_for_run
+from railmr_mj.sim.scenario import Scenario, simulate
 
 DT = 1e-3
 
@@ -306,7 +306,7 @@ def test_paper_estimator_does_not_track_and_correlated_one_does(p):
     sensor noise of intensity Rf = I; its estimate of the car-body velocities is off by more
     than the velocities themselves. Modelling that correlation tracks them within 10 %. The
     oracle controller (true state, a diagnostics shadow plant) sees the Result's state exactly."""
-    from railmr_mj.investigation import OracleLQG
+    from railmr_mj.reproduction.investigation import OracleLQG
 
     duration = 6.0
     prof = random_track_for_run("fra6", duration, p.vehicle, seed=1, level=0.04)

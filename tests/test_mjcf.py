@@ -6,16 +6,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from railmr_mj import analytic as an
-from railmr_mj.mjcf_builder import GRAVITY, build_mjcf
-from railmr_mj.mujoco_model import (
+from railmr_mj.model import analytic as an
+from railmr_mj.model.params import default_params, load_params
+from railmr_mj.sim.mujoco.builder import GRAVITY, build_mjcf
+from railmr_mj.sim.mujoco.model import (
     VEHICLE_JOINTS,
     load_model,
     set_wheelsets,
     vehicle_state,
     wheelset_qpos,
 )
-from railmr_mj.params import default_params, load_params
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -40,7 +40,7 @@ def _forward(model):
 def test_committed_xml_is_the_builders_output():
     committed = (REPO / "mjcf" / "liao_wang_2003.xml").read_text()
     assert committed == build_mjcf(default_params()), (
-        "mjcf/liao_wang_2003.xml is stale: run python -m railmr_mj.mjcf_builder")
+        "mjcf/liao_wang_2003.xml is stale: run python -m railmr_mj.sim.mujoco.builder")
 
 
 def test_committed_xml_loads_with_the_paper_layout():

@@ -10,14 +10,14 @@ import pytest
 from numba import njit
 from scipy.integrate import solve_ivp
 
-from railmr_mj.mr_damper import (
+from railmr_mj.model.mr_damper import (
     PK_ORDER,
     SpencerDampers,
     pack_params,
     spencer_advance,
     spencer_force,
 )
-from railmr_mj.params import default_params
+from railmr_mj.model.params import default_params
 
 P = default_params().mr_damper
 PK = pack_params(P)

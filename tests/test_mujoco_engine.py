@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from railmr_mj import analytic as an
-from railmr_mj.params import default_params
-from railmr_mj.simulation import Scenario, SimulationDiverged, simulate
-from railmr_mj.track import random_track_for_run
+from railmr_mj.model import analytic as an
+from railmr_mj.model.params import default_params
+from railmr_mj.model.track import random_track_for_run
+from railmr_mj.sim.scenario import Scenario, SimulationDiverged, simulate
 
 LEVEL = 0.04
 

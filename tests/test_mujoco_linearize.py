@@ -6,10 +6,10 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import linear_sum_assignment
 
-from railmr_mj import analytic as an
-from railmr_mj.mujoco_linearize import mujoco_matrices, mujoco_modes
-from railmr_mj.mujoco_model import load_model, set_wheelsets
-from railmr_mj.params import default_params, load_params
+from railmr_mj.model import analytic as an
+from railmr_mj.model.params import default_params, load_params
+from railmr_mj.sim.mujoco.linearize import mujoco_matrices, mujoco_modes
+from railmr_mj.sim.mujoco.model import load_model, set_wheelsets
 
 # A different vehicle: every geometric and most dynamic values changed, the paper's zero
 # dampings (cpx, cpy, csx) made non-zero, htp given the other sign.

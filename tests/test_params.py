@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from railmr_mj.params import ParamsError, default_params, load_params
+from railmr_mj.model.params import ParamsError, default_params, load_params
 
 
 def write(tmp_path, text):
@@ -69,7 +69,7 @@ def test_missing_file():
 
 def test_cli_rejects_bad_file_with_exit_2_and_one_line(tmp_path):
     path = write(tmp_path, "[vehicle]\nksz = -2.9e5\n")
-    proc = subprocess.run([sys.executable, "-m", "railmr_mj.cli", "modes", "--params", str(path)],
+    proc = subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", "modes", "--params", str(path)],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

@@ -11,17 +11,17 @@ pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
 
 from controllers.registry import make_controller  # noqa: E402
-from railmr_mj import track  # noqa: E402
-from railmr_mj.manifest import manifest  # noqa: E402
-from railmr_mj.params import default_params  # noqa: E402
-from railmr_mj.recording import (  # noqa: E402
+from railmr_mj.model import track  # noqa: E402
+from railmr_mj.apps.manifest import manifest  # noqa: E402
+from railmr_mj.apps.recording import (  # noqa: E402
     TIMELINE,
     frame_indices,
     record,
     scene_entities,
     time_series_entities,
 )
-from railmr_mj.simulation import Scenario, simulate  # noqa: E402
+from railmr_mj.model.params import default_params  # noqa: E402
+from railmr_mj.sim.scenario import Scenario, simulate  # noqa: E402
 
 DURATION = 1.0
 

@@ -12,11 +12,11 @@ import re
 import numpy as np
 import pytest
 
-from railmr_mj import metrics as mt
-from railmr_mj.params import default_params
-from railmr_mj.reproduce import ROWS, TARGET_VERTICAL, Settings, reproduce
-from railmr_mj.simulation import Scenario, simulate
-from railmr_mj.track import random_track_for_run
+from railmr_mj.analysis import metrics as mt
+from railmr_mj.model.params import default_params
+from railmr_mj.model.track import random_track_for_run
+from railmr_mj.reproduction.reproduce import ROWS, TARGET_VERTICAL, Settings, reproduce
+from railmr_mj.sim.scenario import Scenario, simulate
 
 TINY = Settings(seeds=(1,), duration=3.0, periodic_duration=2.0, sweep_levels=(1.0,),
                 sweep_duration=3.0)
@@ -109,7 +109,8 @@ def test_report_periodic_units_and_new_sections(tiny):
 
 def test_paper_numbers_have_one_source():
     from controllers.registry import CONTROL_DT
-    from railmr_mj import claims, paper_table3, reproduce as rp
+    from railmr_mj.reproduction import claims, paper_table3
+    from railmr_mj.reproduction import reproduce as rp
 
     assert rp.TARGET_VERTICAL == paper_table3.PAPER_RMS["passive"]["vertical"] == 6.9e-3
     assert claims.PAPER_RMS is paper_table3.PAPER_RMS
@@ -131,7 +132,7 @@ def _synthetic(row_seeds, ref_seeds):
 
 
 def test_below_claim_needs_every_seed():
-    from railmr_mj.claims import random_claims
+    from railmr_mj.reproduction.claims import random_claims
 
     # Mean lower in all 7 quantities, but vertical is higher in seed 2: FAIL, naming vertical.
     seed2 = dict.fromkeys(mt.TABLE3_KEYS, 0.5)
@@ -148,7 +149,7 @@ def test_below_claim_needs_every_seed():
 
 
 def test_below_claim_passes_when_lower_in_every_seed():
-    from railmr_mj.claims import random_claims
+    from railmr_mj.reproduction.claims import random_claims
 
     rms, per_seed = _synthetic([0.9, 0.5], [1.0, 0.6])
     for c in random_claims(rms, per_seed):
@@ -158,7 +159,7 @@ def test_below_claim_passes_when_lower_in_every_seed():
 
 
 def test_below_claim_fails_on_mean_even_if_most_seeds_lower():
-    from railmr_mj.claims import random_claims
+    from railmr_mj.reproduction.claims import random_claims
 
     # Lower in 2 of 3 seeds but much higher in the third: the mean is not lower.
     rms, per_seed = _synthetic([0.9, 0.9, 3.0], [1.0, 1.0, 1.0])
@@ -220,7 +221,7 @@ def test_rms_table_matches_result(short_runs):
 
 def test_oracle_shadow_is_exact():
     from controllers.lqg import LQGController
-    from railmr_mj.investigation import OracleLQG
+    from railmr_mj.reproduction.investigation import OracleLQG
 
     p = default_params()
     prof = random_track_for_run("fra6", 1.0, p.vehicle, seed=1, level=0.04)
@@ -239,7 +240,7 @@ def test_oracle_shadow_is_exact():
 
 
 def test_spectral_calibration_matches_time_domain():
-    from railmr_mj.investigation import calibrated_level_spectral
+    from railmr_mj.reproduction.investigation import calibrated_level_spectral
 
     p = default_params()
     level = calibrated_level_spectral(p)
@@ -252,7 +253,7 @@ def test_spectral_calibration_matches_time_domain():
 
 def test_comfort_controller_stabilises_and_runs():
     from controllers.comfort_lqg import ComfortLQGController, comfort_gain
-    from railmr_mj.analytic import build_matrices, passenger_matrix, state_space
+    from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 
     p = default_params()
     ss = state_space(build_matrices(p, "mr"))
@@ -267,8 +268,8 @@ def test_comfort_controller_stabilises_and_runs():
 def test_initial_estimate_wrapper_equals_estimator_started_at_x0():
     """InitialEstimate (public API, by linearity) = the same estimator started at x0."""
     from controllers.lqg import LQGController
-    from railmr_mj.investigation import InitialEstimate, true_initial_state
-    from railmr_mj.track import periodic_profile
+    from railmr_mj.model.track import periodic_profile
+    from railmr_mj.reproduction.investigation import InitialEstimate, true_initial_state
 
     p = default_params()
     prof = periodic_profile(p.periodic_track)
@@ -284,7 +285,7 @@ def test_initial_estimate_wrapper_equals_estimator_started_at_x0():
 
 
 def test_wheelset_readings_calibrate_and_scale_by_dp_over_a():
-    from railmr_mj.investigation import wheelset_readings
+    from railmr_mj.reproduction.investigation import wheelset_readings
 
     p = default_params()
     wr = wheelset_readings(p)

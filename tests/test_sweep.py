@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from railmr_mj import cli
-from railmr_mj.sweep import (
+from railmr_mj.apps import cli
+from railmr_mj.apps.sweep import (
     SPEC_KEYS,
     SweepError,
     SweepSpec,

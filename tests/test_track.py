@@ -1,4 +1,4 @@
-"""Track input (railmr_mj.track): spectra, random/periodic/measured profiles, wheelset inputs."""
+"""Track input (railmr_mj.model.track): spectra, random/periodic/measured profiles, wheelset inputs."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from railmr_mj.params import PeriodicTrackParams, default_params
-from railmr_mj.track import (
+from railmr_mj.model.params import PeriodicTrackParams, default_params
+from railmr_mj.model.track import (
     SPECTRA,
     RailProfile,
     TrackError,

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from railmr_mj import validate as val
-from railmr_mj.params import default_params, load_params
+from railmr_mj.analysis import validate as val
+from railmr_mj.model.params import default_params, load_params
 
 CHANGED = {"vehicle": {"mc": 4.3e4, "mt": 2.9e3, "Icx": 9.5e4, "Icy": 2.2e6, "l": 8.5, "ds": 1.05,
                        "b": 1.35, "dp": 0.95, "hcs": 1.1, "hts": 0.25, "htp": 0.4, "kpz": 8.1e5,
@@ -63,7 +63,7 @@ def test_eigenvalue_matching_and_nan_fails():
 
 
 def test_cli_json_and_exit_code():
-    proc = subprocess.run([sys.executable, "-m", "railmr_mj.cli", "validate", "--json", "--duration", "2"],
+    proc = subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", "validate", "--json", "--duration", "2"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)

@@ -36,7 +36,8 @@ import math
 import numpy as np
 import scipy.linalg
 
-from .analytic import (
+from railmr_mj.analysis.metrics import TABLE3_KEYS
+from railmr_mj.model.analytic import (
     COORDINATES,
     StateSpace,
     build_matrices,
@@ -44,12 +45,11 @@ from .analytic import (
     state_space,
     static_equilibrium,
 )
-from .engines.analytic import discretize_foh
-from .metrics import TABLE3_KEYS
-from .paper_table3 import PAPER_RMS, TARGET_VERTICAL
-from .mr_damper import SpencerDampers
-from .params import Params
-from .track import RailProfile, spectrum_psd, wheelset_inputs, wheelset_offsets
+from railmr_mj.model.mr_damper import SpencerDampers
+from railmr_mj.model.params import Params
+from railmr_mj.model.track import RailProfile, spectrum_psd, wheelset_inputs, wheelset_offsets
+from railmr_mj.reproduction.paper_table3 import PAPER_RMS, TARGET_VERTICAL
+from railmr_mj.sim.engines.analytic import discretize_foh
 
 __all__ = [
     "spectral_rms",
@@ -94,7 +94,7 @@ def spectral_rms(params: Params, spectrum: str = "fra6", level: float = 1.0,
 
     Var(y) = ∫ |H_v(f)|² S_v(f) + |H_c(f)|² S_c(f) df over the track band, with the temporal
     PSDs S(f) = S(Ω)·2π/V (Ω = 2πf/V) of the vertical profile and cross-level of ``spectrum``
-    (same band and rail convention as :func:`railmr_mj.track.random_profile`).
+    (same band and rail convention as :func:`railmr_mj.model.track.random_profile`).
 
     Parameters
     ----------
@@ -139,7 +139,7 @@ def calibrated_level_spectral(params: Params, target: float | None = None, spect
                               wheelset_input: str = "paper") -> float:
     """Track level at which the ensemble Passive car-body vertical RMS equals ``target`` (m/s²).
 
-    Default target: the paper's Passive vertical RMS (:data:`railmr_mj.paper_table3.TARGET_VERTICAL`).
+    Default target: the paper's Passive vertical RMS (:data:`railmr_mj.reproduction.paper_table3.TARGET_VERTICAL`).
     """
     target = TARGET_VERTICAL if target is None else float(target)
     return target / spectral_rms(params, spectrum, 1.0, "passive",

@@ -2,7 +2,7 @@
 
 A spec comes from flags or a TOML file; :meth:`SweepSpec.cases` expands the cartesian product
 into cases with stable ids (a hash of everything that determines a result, including the values
-of the parameter file and of a CSV track). :mod:`railmr_mj.sweep` runs them.
+of the parameter file and of a CSV track). :mod:`railmr_mj.apps.sweep` runs them.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-from .analytic import WHEELSET_INPUTS
+from railmr_mj.model.analytic import WHEELSET_INPUTS
 
 __all__ = ["SweepError", "SweepSpec", "Case", "SPEC_KEYS", "ENGINES", "valid_modes"]
 
@@ -36,7 +36,7 @@ def valid_modes() -> tuple[str, ...]:
 
 
 def _valid_tracks() -> tuple[str, ...]:
-    from .track import SPECTRA
+    from railmr_mj.model.track import SPECTRA
 
     return tuple(SPECTRA) + ("periodic",)
 
@@ -278,9 +278,9 @@ class SweepSpec:
     # -- the grid ----------------------------------------------------------------------------
     def cases(self) -> list[Case]:
         """The grid: product(speeds, tracks, levels, modes, seeds), duplicates removed."""
-        from .calibration import paper_level
-        from .params import ParamsError, load_params
-        from .track import SPECTRA
+        from railmr_mj.analysis.calibration import paper_level
+        from railmr_mj.model.params import ParamsError, load_params
+        from railmr_mj.model.track import SPECTRA
 
         try:
             digest = load_params(self.params).digest()

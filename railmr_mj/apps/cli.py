@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import Params, ParamsError, load_params
+from railmr_mj.model.params import Params, ParamsError, load_params
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
@@ -38,7 +38,7 @@ def _choice(value: str, valid: tuple[str, ...], flag: str) -> str:
 # --- matrices / modes ---------------------------------------------------------------------
 
 def cmd_matrices(args: argparse.Namespace) -> int:
-    from .analytic import build_matrices
+    from railmr_mj.model.analytic import build_matrices
 
     mat = build_matrices(_params(args), args.config, args.wheelset_input)
     names = ("M", "C", "K", "Fu", "Fw")
@@ -62,11 +62,11 @@ def _print_modes(result: dict, title: str) -> None:
 def cmd_modes(args: argparse.Namespace) -> int:
     params = _params(args)
     if args.engine == "mujoco":
-        from .mujoco_linearize import mujoco_modes
+        from railmr_mj.sim.mujoco.linearize import mujoco_modes
 
         result = mujoco_modes(params, args.config, args.wheelset_input)
     else:
-        from .analytic import build_matrices, modes, state_space
+        from railmr_mj.model.analytic import build_matrices, modes, state_space
 
         mat = build_matrices(params, args.config, args.wheelset_input)
         result = modes(state_space(mat), mat)
@@ -80,7 +80,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 # --- run --------------------------------------------------------------------------------
 
 def _profile(args: argparse.Namespace, params: Params):
-    from . import track
+    from railmr_mj.model import track
 
     name = args.track
     if name == "periodic":
@@ -89,7 +89,7 @@ def _profile(args: argparse.Namespace, params: Params):
         return track.csv_profile(Path(name), vehicle=params.vehicle)
     _choice(name, tuple(track.SPECTRA) + ("periodic", "FILE.csv"), "--track")
     if args.level is None:
-        from .calibration import paper_level
+        from railmr_mj.analysis.calibration import paper_level
 
         args.level = paper_level(name)
     if not (np.isfinite(args.level) and args.level >= 0):
@@ -103,8 +103,7 @@ def scenario_from_args(args: argparse.Namespace):
     Returns (Scenario, Params, RailProfile).
     """
     from controllers.registry import CONTROLLERS, make_controller
-
-    from .simulation import MODES, Scenario
+    from railmr_mj.sim.scenario import MODES, Scenario
 
     modes = tuple(m for m in MODES if m != "controlled") + tuple(CONTROLLERS)
     _choice(args.mode, modes, "--mode")
@@ -123,7 +122,7 @@ def scenario_from_args(args: argparse.Namespace):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .simulation import simulate
+    from railmr_mj.sim.scenario import simulate
 
     sc, params, profile = scenario_from_args(args)
     res = simulate(sc, engine=args.engine, progress=args.duration >= 5 and not args.json)
@@ -132,7 +131,7 @@ def cmd_run(args: argparse.Namespace) -> int:
               "speed_m_s": params.vehicle.V, "seed": args.seed, "level": args.level,
               "rms": summary, "wall_time_s": res.wall_time}
     if args.rerun or args.out:
-        from .manifest import manifest
+        from railmr_mj.apps.manifest import manifest
 
         run = {"mode": args.mode, "track": args.track, "level": args.level, "speed_kmh": args.speed,
                "duration": args.duration, "settle": args.settle, "wheelset_input": args.wheelset_input,
@@ -140,7 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         report["manifest"] = manifest(run, args.engine, params, args.seed, sc.n_steps, args.dt, None,
                                       res.wall_time)
     if args.rerun:
-        from .recording import record
+        from railmr_mj.apps.recording import record
 
         record(res, params, args.rerun, exaggeration=args.rerun_exaggeration, fps=args.rerun_fps,
                manifest=report["manifest"])
@@ -168,7 +167,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 # --- reproduce --------------------------------------------------------------------------
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from railmr_mj.reproduction.reproduce import reproduce
 
     result = reproduce(Path(args.out), engine=args.engine, quick=args.quick, params=_params(args))
     if args.json:
@@ -188,7 +187,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 # --- damper demo ------------------------------------------------------------------------
 
 def cmd_damper_demo(args: argparse.Namespace) -> int:
-    from .damper_demo import figure4_demo
+    from railmr_mj.reproduction.damper_demo import figure4_demo
 
     demo = figure4_demo(_params(args))
     errors = demo["rms_error"]
@@ -204,7 +203,7 @@ def cmd_damper_demo(args: argparse.Namespace) -> int:
 # --- validate ---------------------------------------------------------------------------
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from .validate import format_report, validate
+    from railmr_mj.analysis.validate import format_report, validate
 
     if not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration}")
@@ -261,7 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="rate of the recording's 3D scene, Hz (time series stay at full rate)")
     p.set_defaults(func=cmd_run)
 
-    from . import sweep as _sweep
+    from railmr_mj.apps import sweep as _sweep
 
     p = sub.add_parser("sweep", help="grid of runs on a local process pool or Dask (resumable)")
     _sweep.add_arguments(p)
@@ -293,8 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .simulation import SimulationDiverged
-    from .track import TrackError
+    from railmr_mj.model.track import TrackError
+    from railmr_mj.sim.scenario import SimulationDiverged
 
     try:
         return args.func(args)

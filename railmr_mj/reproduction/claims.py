@@ -2,7 +2,7 @@
 
 One job: turn the reproduction's measured tables into a list of claim records. Thresholds for
 the paper's words ("≈", "well below", "about 50 %") are fixed here and printed with each claim.
-The paper's numbers come from :mod:`railmr_mj.paper_table3` (the one place they are typed).
+The paper's numbers come from :mod:`railmr_mj.reproduction.paper_table3` (the one place they are typed).
 
 Every record has a ``kind``:
 
@@ -23,8 +23,8 @@ from typing import Mapping
 
 import numpy as np
 
-from .metrics import TABLE3_KEYS, reduction
-from .paper_table3 import PAPER_REDUCTIONS, PAPER_RMS, paper_reduction
+from railmr_mj.analysis.metrics import TABLE3_KEYS, reduction
+from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS, paper_reduction
 
 __all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "random_claims", "periodic_claims", "energy_claims",
            "figure4_claim", "summary", "APPROX", "WELL_BELOW", "HALF_BAND", "ROLL_SMALL",

@@ -16,12 +16,12 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from ..analytic import static_equilibrium
-from ..mr_damper import pack_params, rest_force, spencer_advance, spencer_force, substep_count
-from ..mujoco_linearize import mujoco_matrices
-from ..mujoco_model import load_model, wheelset_qpos
-from ..simulation import ControlPort, Result, Scenario, SimulationDiverged, progress_bar, state_ok
-from ..track import wheelset_inputs
+from railmr_mj.model.analytic import static_equilibrium
+from railmr_mj.model.mr_damper import pack_params, rest_force, spencer_advance, spencer_force, substep_count
+from railmr_mj.model.track import wheelset_inputs
+from railmr_mj.sim.mujoco.linearize import mujoco_matrices
+from railmr_mj.sim.mujoco.model import load_model, wheelset_qpos
+from railmr_mj.sim.scenario import ControlPort, Result, Scenario, SimulationDiverged, progress_bar, state_ok
 
 __all__ = ["run", "INTEGRATORS"]
 
@@ -71,7 +71,7 @@ def _damper_update(k, y, z, uf, pk, length, rate, rest, v, dt, nsub, f_rest, U, 
 
 
 def run(sc: Scenario, progress: bool = False) -> Result:
-    """Simulate ``sc`` on the MuJoCo multibody; see :class:`railmr_mj.simulation.Result`."""
+    """Simulate ``sc`` on the MuJoCo multibody; see :class:`railmr_mj.sim.scenario.Result`."""
     start = time.perf_counter()
     if sc.integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {sc.integrator!r}; valid: {', '.join(INTEGRATORS)}")

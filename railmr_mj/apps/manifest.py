@@ -15,7 +15,7 @@ import sys
 from importlib import metadata
 from typing import Any
 
-from .params import Params
+from railmr_mj.model.params import Params
 
 __all__ = ["manifest", "package_versions", "MANIFEST_VERSION", "PACKAGES"]
 

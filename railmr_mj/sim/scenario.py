@@ -18,10 +18,9 @@ import numpy as np
 
 from controllers.base import Controller
 from controllers.passive import ConstantVoltage
-
-from .analytic import check_wheelset_input
-from .params import Params
-from .track import RailProfile
+from railmr_mj.model.analytic import check_wheelset_input
+from railmr_mj.model.params import Params
+from railmr_mj.model.track import RailProfile
 
 __all__ = ["MODES", "Scenario", "Result", "SimulationDiverged", "state_ok", "POSITION_LIMIT", "RATE_LIMIT", "simulate", "progress_bar", "ControlPort", "RMS_KEYS"]
 
@@ -260,9 +259,9 @@ def progress_bar(sc: Scenario, engine: str, enabled: bool):
 def simulate(scenario: Scenario, engine: str = "analytic", progress: bool = False) -> Result:
     """Run a scenario on the chosen engine ("analytic" or "mujoco")."""
     if engine == "analytic":
-        from .engines.analytic import run
+        from railmr_mj.sim.engines.analytic import run
     elif engine == "mujoco":
-        from .engines.mujoco import run  # type: ignore[no-redef]
+        from railmr_mj.sim.engines.mujoco import run  # type: ignore[no-redef]
     else:
         raise ValueError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}")
     return run(scenario, progress=progress)

@@ -1,6 +1,6 @@
 """Metrics of a run: PSDs, the Table 3 RMS set, damper feasibility and power (SI units).
 
-One job: turn the time series of a :class:`railmr_mj.simulation.Result` (or plain arrays) into
+One job: turn the time series of a :class:`railmr_mj.sim.scenario.Result` (or plain arrays) into
 the numbers the reproduction reports. Nothing here simulates.
 
 Sign convention (that of ``Result``): ``force`` is the damper force on the car body, positive

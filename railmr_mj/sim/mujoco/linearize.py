@@ -9,10 +9,10 @@ multibody (spatial tendons between attachment sites):
   − qfrc_bias after ``mj_forward``, over the vehicle DOFs;
 - Fu = ∂f/∂ctrl (the four MR motors);
 - Fw = ∂f/∂[w1; ẇ1], perturbing the rail heights through
-  :func:`railmr_mj.mujoco_model.wheelset_qpos` (so the wheelset reading is MuJoCo's too).
+  :func:`railmr_mj.sim.mujoco.model.wheelset_qpos` (so the wheelset reading is MuJoCo's too).
 
-:func:`mujoco_modes` then builds the state space with :func:`railmr_mj.analytic.state_space`
-and returns :func:`railmr_mj.analytic.modes` of it: the same structure as the analytic engine.
+:func:`mujoco_modes` then builds the state space with :func:`railmr_mj.model.analytic.state_space`
+and returns :func:`railmr_mj.model.analytic.modes` of it: the same structure as the analytic engine.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from . import analytic
-from .mujoco_model import Layout, load_model, wheelset_qpos
-from .params import Params
+from railmr_mj.model import analytic
+from railmr_mj.model.params import Params
+from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_qpos
 
 __all__ = ["mujoco_matrices", "mujoco_modes", "generalized_force"]
 
@@ -65,7 +65,7 @@ def mujoco_matrices(
 
     Returns
     -------
-    railmr_mj.analytic.Matrices
+    railmr_mj.model.analytic.Matrices
         M, C, K (9×9), Fu (9×4), Fw (9×16), as MuJoCo computes them (not symmetrised).
     """
     model, lay = load_model(params, config=config, gravity=gravity, wheelset_input=wheelset_input)

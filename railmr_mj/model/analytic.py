@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from .params import Params, VehicleParams
+from railmr_mj.model.params import Params, VehicleParams
 
 __all__ = [
     "COORDINATES",

@@ -50,7 +50,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from railmr_mj.params import MRDamperParams
+from railmr_mj.model.params import MRDamperParams
 
 __all__ = ["pack_params", "spencer_force", "spencer_advance", "SpencerDampers", "PK_ORDER",
            "rest_force", "substep_count"]

@@ -277,7 +277,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 
 def _shipped_values() -> dict[str, Any]:
-    with resources.files("railmr_mj.data").joinpath(DATA_FILE).open("rb") as fh:
+    with resources.files("railmr_mj.model.data").joinpath(DATA_FILE).open("rb") as fh:
         return tomllib.load(fh)
 
 

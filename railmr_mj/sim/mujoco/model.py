@@ -1,6 +1,6 @@
 """Load the MuJoCo vehicle and address it in SPEC order.
 
-:func:`load_model` compiles :func:`railmr_mj.mjcf_builder.build_mjcf` and returns the model
+:func:`load_model` compiles :func:`railmr_mj.sim.mujoco.builder.build_mjcf` and returns the model
 with a :class:`Layout` of index arrays, so callers never look names up themselves:
 
 - ``data.qpos[layout.vehicle_qpos]`` / ``data.qvel[layout.vehicle_dof]`` are SPEC's q, q̇
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .analytic import check_wheelset_input
-from .mjcf_builder import DAMPERS, TRUCK_BODY, WHEELSETS, build_mjcf
-from .params import Params, default_params
+from railmr_mj.model.analytic import check_wheelset_input
+from railmr_mj.model.params import Params, default_params
+from railmr_mj.sim.mujoco.builder import DAMPERS, TRUCK_BODY, WHEELSETS, build_mjcf
 
 __all__ = [
     "Layout",
@@ -65,7 +65,7 @@ class Layout:
     damper_tendons : int array (4,)
         Tendon ids of the MR damper lines ``mr_damper_{lr,ll,tr,tl}``.
     element_tendons : dict[str, int array]
-        For each element name of :func:`railmr_mj.analytic.suspension_elements`, the tendon
+        For each element name of :func:`railmr_mj.model.analytic.suspension_elements`, the tendon
         ids that make it: one for a vertical element, two antiparallel halves ``_a``, ``_b``
         (k/2, c/2 each) for a longitudinal or lateral one.
     damper_rest_length : float array (4,)

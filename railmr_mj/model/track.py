@@ -69,7 +69,7 @@ from scipy import fft as sfft
 from scipy import integrate
 from scipy.interpolate import CubicSpline
 
-from railmr_mj.params import PeriodicTrackParams, VehicleParams
+from railmr_mj.model.params import PeriodicTrackParams, VehicleParams
 
 __all__ = [
     "TrackError",

@@ -14,10 +14,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from .analytic import build_matrices, passenger_matrix, state_space, track_frequency_response
-from .paper_table3 import TARGET_VERTICAL
-from .params import default_params
-from .track import SPECTRA, TrackError, spectrum_psd
+from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space, track_frequency_response
+from railmr_mj.model.params import default_params
+from railmr_mj.model.track import SPECTRA, TrackError, spectrum_psd
+from railmr_mj.reproduction.paper_table3 import TARGET_VERTICAL
 
 __all__ = ["passive_vertical_rms", "paper_level"]
 

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from controllers.damper_controller import DamperController
-from railmr_mj.mr_damper import SpencerDampers
-from railmr_mj.params import Params, default_params
+from railmr_mj.model.mr_damper import SpencerDampers
+from railmr_mj.model.params import Params, default_params
 
 __all__ = ["figure4_demo", "T_DISCARD"]
 

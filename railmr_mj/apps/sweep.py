@@ -33,9 +33,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
-from .analytic import WHEELSET_INPUTS
-from .sweep_spec import (  # noqa: F401  (re-exported: the sweep API lives here)
-    ENGINES, SPEC_KEYS, Case, SweepError, SweepSpec, _sha256_file, valid_modes)
+from railmr_mj.apps.sweep_spec import (  # noqa: F401  (re-exported: the sweep API lives here)
+    ENGINES,
+    SPEC_KEYS,
+    Case,
+    SweepError,
+    SweepSpec,
+    _sha256_file,
+    valid_modes,
+)
+from railmr_mj.model.analytic import WHEELSET_INPUTS
 
 __all__ = [
     "SweepError",
@@ -64,8 +71,8 @@ def simulate_case(case: Case):
     command line is the single definition of a run (``tests/test_sweep.py`` also checks the
     RMS values against ``railmr run --json`` bit for bit).
     """
-    from . import cli
-    from .simulation import simulate
+    from railmr_mj.apps import cli
+    from railmr_mj.sim.scenario import simulate
 
     args = _parse_run(case.command())
     sc, params, _ = cli.scenario_from_args(args)
@@ -94,7 +101,7 @@ def _parse_run(command: Sequence[str]) -> argparse.Namespace:
 def _parser() -> argparse.ArgumentParser:
     global _PARSER
     if _PARSER is None:
-        from .cli import build_parser
+        from railmr_mj.apps.cli import build_parser
 
         _PARSER = build_parser()
     return _PARSER
@@ -106,8 +113,8 @@ def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
     Returns the JSON-ready content of ``summary.json`` (``status`` "ok") or of ``error.json``
     (``status`` "failed", with the error type, message and traceback). The caller writes it.
     """
-    from .manifest import manifest
-    from .params import load_params
+    from railmr_mj.apps.manifest import manifest
+    from railmr_mj.model.params import load_params
 
     case = Case.from_dict(case_dict)
     start = time.perf_counter()
@@ -148,7 +155,7 @@ def replay(command: Sequence[str]) -> dict[str, Any]:
     The argv is parsed by the real ``railmr`` parser, so every flag means what it means
     on the command line; returns the summary dict (``rms`` holds the RMS values).
     """
-    from .params import load_params
+    from railmr_mj.model.params import load_params
 
     args = _parse_run(command)
     params_path = str(Path(args.params).resolve()) if args.params else None
@@ -295,8 +302,8 @@ class SweepReport:
 def _run_pool(pending: list[Case], workers: int, on_done, on_lost) -> None:
     ctx = multiprocessing.get_context("forkserver")  # no fork of a threaded parent
     # Workers fork from a server that has imported the simulation stack once.
-    ctx.set_forkserver_preload(["railmr_mj.sweep", "railmr_mj.simulation", "railmr_mj.engines.analytic",
-                                "railmr_mj.track", "controllers.registry"])
+    ctx.set_forkserver_preload(["railmr_mj.apps.sweep", "railmr_mj.sim.scenario", "railmr_mj.sim.engines.analytic",
+                                "railmr_mj.model.track", "controllers.registry"])
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     try:
         futures = {pool.submit(execute_case, c.to_dict()): c for c in pending}
@@ -371,8 +378,8 @@ def run_sweep(
     """
     from tqdm import tqdm
 
-    from .manifest import manifest
-    from .params import load_params
+    from railmr_mj.apps.manifest import manifest
+    from railmr_mj.model.params import load_params
 
     start = time.perf_counter()
     out = Path(out)
@@ -439,7 +446,7 @@ def run_sweep(
 
 
 # ---------------------------------------------------------------------------------------------
-# Command line (wired by railmr_mj.cli)
+# Command line (wired by railmr_mj.apps.cli)
 # ---------------------------------------------------------------------------------------------
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

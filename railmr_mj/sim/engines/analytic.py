@@ -14,11 +14,18 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from ..analytic import build_matrices, passenger_matrix, state_space, static_equilibrium
-from ..mr_damper import pack_params, rest_force, spencer_advance, spencer_force, substep_count
-from ..simulation import (POSITION_LIMIT, RATE_LIMIT, ControlPort, Result, Scenario,
-                          SimulationDiverged, progress_bar)
-from ..track import wheelset_inputs
+from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space, static_equilibrium
+from railmr_mj.model.mr_damper import pack_params, rest_force, spencer_advance, spencer_force, substep_count
+from railmr_mj.model.track import wheelset_inputs
+from railmr_mj.sim.scenario import (
+    POSITION_LIMIT,
+    RATE_LIMIT,
+    ControlPort,
+    Result,
+    Scenario,
+    SimulationDiverged,
+    progress_bar,
+)
 
 __all__ = ["run", "discretize_foh"]
 
@@ -69,7 +76,7 @@ def _segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, mr, y, z, uf, pk, v, dt,
 
 
 def run(sc: Scenario, progress: bool = False) -> Result:
-    """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.simulation.Result`."""
+    """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.sim.scenario.Result`."""
     start = time.perf_counter()
     p = sc.params
     mat = build_matrices(p, sc.config, sc.wheelset_input)

@@ -3,9 +3,9 @@
 What it runs (SI units throughout):
 
 1. **Calibration** (the one calibrated quantity). Random input is the FRA class 6 spectrum
-   ("fra6", :mod:`railmr_mj.track`; independent vertical profile and cross-level, wavelengths
+   ("fra6", :mod:`railmr_mj.model.track`; independent vertical profile and cross-level, wavelengths
    1–200 m). Its level is set so that the Passive car-body vertical RMS, averaged over this
-   run's seeds, is the paper's 6.9e-3 m/s² (:data:`railmr_mj.paper_table3.TARGET_VERTICAL`):
+   run's seeds, is the paper's 6.9e-3 m/s² (:data:`railmr_mj.reproduction.paper_table3.TARGET_VERTICAL`):
    the analytic engine's passive runs at level 1 give the mean RMS, and as the passive model
    is linear in the level one scaling hits the target exactly.
    The exact ensemble level from the spectral integral (:func:`investigation.spectral_rms`) is
@@ -15,7 +15,7 @@ What it runs (SI units throughout):
    correlated-noise Kalman filter; ``semiactive-comfort``: acceleration-weighted LQG), over
    several seeds; mean and spread (standard deviation over seeds).
 3. **Periodic input** (Equations 24–25): one run per row.
-4. **Claims** (:mod:`railmr_mj.claims`) and the **investigation** (:mod:`railmr_mj.investigation`,
+4. **Claims** (:mod:`railmr_mj.reproduction.claims`) and the **investigation** (:mod:`railmr_mj.reproduction.investigation`,
    analytic engine, first seed): estimator vs truth, observability, closed-loop damping, input
    level, force sizes, ideal devices; on the table's engine, the estimator started at the true
    initial state instead of x̂ = 0; the two readings of the wheelset input (spectral).
@@ -35,16 +35,15 @@ from pathlib import Path
 import numpy as np
 
 from controllers.registry import CONTROL_DT
-
-from . import claims as cl
-from . import figures as fg
-from . import investigation as inv
-from . import metrics as mt
-from .damper_demo import figure4_demo
-from .paper_table3 import TARGET_VERTICAL
-from .params import Params, default_params
-from .simulation import Scenario, simulate
-from .track import periodic_profile, random_track_for_run
+from railmr_mj.analysis import metrics as mt
+from railmr_mj.model.params import Params, default_params
+from railmr_mj.model.track import periodic_profile, random_track_for_run
+from railmr_mj.reproduction import claims as cl
+from railmr_mj.reproduction import figures as fg
+from railmr_mj.reproduction import investigation as inv
+from railmr_mj.reproduction.damper_demo import figure4_demo
+from railmr_mj.reproduction.paper_table3 import TARGET_VERTICAL
+from railmr_mj.sim.scenario import Scenario, simulate
 
 __all__ = ["reproduce", "Settings", "QUICK", "FULL", "ROWS", "BEST_ROW", "TARGET_VERTICAL",
            "make_row_controller"]
@@ -202,7 +201,7 @@ def _investigate(params: Params, s: Settings, level: float, level_spectral: floa
                 log) -> dict:
     from controllers.comfort_lqg import ComfortLQGController, comfort_gain
     from controllers.lqg import LQGController, lqr_gain, paper_weights
-    from .analytic import build_matrices, passenger_matrix, state_space
+    from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 
     seed, dur, eng = s.seeds[0], s.sweep_duration, "analytic"
     ss = state_space(build_matrices(params, "mr"))
@@ -426,8 +425,8 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
         with ``id``, ``claim``, ``status`` PASS/FAIL/REPORTED, ``evidence``), ``calibration``,
         ``periodic`` (RMS per row), ``best_row``, ``best_vs_on`` (%), ``wall_time_s``.
     """
-    from . import report
-    from .manifest import manifest
+    from railmr_mj.apps.manifest import manifest
+    from railmr_mj.reproduction import report
 
     t0 = time.perf_counter()
     s = settings or (QUICK if quick else FULL)

@@ -1,8 +1,8 @@
-"""Rerun recording of a :class:`~railmr_mj.simulation.Result` (and its blueprint).
+"""Rerun recording of a :class:`~railmr_mj.sim.scenario.Result` (and its blueprint).
 
 :func:`record` reads only the Result and the parameters: it never re-runs physics. The 3D
 scene places the bodies with MuJoCo *kinematics* of the model that
-:func:`railmr_mj.mjcf_builder.build_mjcf` generates from the same parameters (``mj_kinematics``
+:func:`railmr_mj.sim.mujoco.builder.build_mjcf` generates from the same parameters (``mj_kinematics``
 on the recorded coordinates: positions only, no dynamics), so every body, spring and damper
 sits where the MJCF puts it.
 
@@ -43,10 +43,10 @@ from typing import Any
 
 import numpy as np
 
-from .mjcf_builder import DAMPERS, TRUCK_BODY, WHEELSETS
-from .params import Params
-from .simulation import Result
-from .track import wheelset_offsets
+from railmr_mj.model.params import Params
+from railmr_mj.model.track import wheelset_offsets
+from railmr_mj.sim.mujoco.builder import DAMPERS, TRUCK_BODY, WHEELSETS
+from railmr_mj.sim.scenario import Result
 
 __all__ = [
     "record",
@@ -114,7 +114,7 @@ def time_series_entities() -> list[str]:
 
 def scene_entities(params: Params | None = None) -> list[str]:
     """Entity paths with one row per 3D frame (bodies, springs, dampers, rails, markers)."""
-    from .mujoco_model import load_model
+    from railmr_mj.sim.mujoco.model import load_model
 
     _, layout = load_model(params)
     paths = list(BODY_ENTITIES.values())
@@ -180,7 +180,7 @@ def _display(result: Result, params: Params, k: int, ex: float, plane: np.ndarra
     on that plane (kept at true scale); without, about the design position. ``heave_scale``
     is the wheelset input's factor on the mean rail height (dp/a for the paper's reading,
     1 for a rigid wheelset): the vehicle follows a rail plane with heave and pitch scaled by
-    it and roll unscaled (the wheelset map of :func:`railmr_mj.mujoco_model.wheelset_qpos`).
+    it and roll unscaled (the wheelset map of :func:`railmr_mj.sim.mujoco.model.wheelset_qpos`).
     """
     q, rails = result.q[k], result.rails[k]
     if plane is None:
@@ -324,7 +324,7 @@ def record(
     fps : float
         Rate of the 3D scene (Hz); the time series are always at the full rate.
     manifest : dict, optional
-        Appended to the ``description`` document (see :func:`railmr_mj.manifest.manifest`).
+        Appended to the ``description`` document (see :func:`railmr_mj.apps.manifest.manifest`).
     recording_id : str, optional
         Rerun recording id (default: a new UUID).
     about_track : bool
@@ -338,7 +338,7 @@ def record(
     import mujoco
     import rerun as rr
 
-    from .mujoco_model import load_model, wheelset_map
+    from railmr_mj.sim.mujoco.model import load_model, wheelset_map
 
     n = _check(result)
     if not (math.isfinite(exaggeration) and exaggeration > 0):

@@ -1,6 +1,6 @@
 """Markdown of the reproduction: ``table3.md`` and ``report.md`` from the measured numbers.
 
-One job: format. Every number comes from the results dict of :func:`railmr_mj.reproduce.reproduce`;
+One job: format. Every number comes from the results dict of :func:`railmr_mj.reproduction.reproduce.reproduce`;
 sentences that interpret a number are chosen by that number, never written in advance.
 """
 
@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from .claims import MODEL_PROPERTY
-from .metrics import TABLE3_KEYS, reduction
-from .paper_table3 import PAPER_REDUCTIONS, PAPER_RMS
+from railmr_mj.analysis.metrics import TABLE3_KEYS, reduction
+from railmr_mj.reproduction.claims import MODEL_PROPERTY
+from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS
 
 __all__ = ["table3_markdown", "reductions_markdown", "report_markdown", "ROW_LABELS"]
 

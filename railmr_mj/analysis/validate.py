@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analytic import build_matrices, state_space
-from .calibration import paper_level
-from .mujoco_linearize import mujoco_matrices
-from .params import Params
-from .simulation import Scenario, simulate
-from .track import periodic_profile, random_track_for_run
+from railmr_mj.analysis.calibration import paper_level
+from railmr_mj.model.analytic import build_matrices, state_space
+from railmr_mj.model.params import Params
+from railmr_mj.model.track import periodic_profile, random_track_for_run
+from railmr_mj.sim.mujoco.linearize import mujoco_matrices
+from railmr_mj.sim.scenario import Scenario, simulate
 
 __all__ = ["Check", "matrix_checks", "eigenvalue_checks", "time_domain_checks", "validate",
            "SIGNALS"]

@@ -1,0 +1,66 @@
+"""No number changes: today's outputs against the golden values captured before the redesign.
+
+``tests/golden/capture.py`` wrote them with the code of the commit that added them. Passive and
+fixed-voltage runs are linear or deterministic in their operation order: equal to 1e-9 relative.
+Controlled runs switch their dampers chaotically (Equation 20), so an operation reordered at the
+level of rounding could move them; they are held to the same 1e-9 while no reordering exists.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from railmr_mj.apps.cli import main
+
+GOLDEN = Path(__file__).parent / "golden"
+RUNS = json.loads((GOLDEN / "runs.json").read_text())
+REL = 1e-9
+
+
+def _cli_json(capsys, *argv: str) -> dict:
+    capsys.readouterr()
+    main(list(argv))
+    return json.loads(capsys.readouterr().out)
+
+
+def _assert_close(got: dict, want: dict, where: str, rel: float = REL) -> None:
+    assert set(want) <= set(got), f"{where}: keys {set(want) - set(got)} missing"
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, rel=rel, abs=1e-300), f"{where}: {key}"
+
+
+@pytest.mark.parametrize("key", sorted(RUNS))
+def test_run_rms_unchanged(capsys, key):
+    mode, track, engine = key.split("/")
+    rep = _cli_json(capsys, "run", "--mode", mode, "--track", track, "--duration", "3",
+                    "--seed", "3", "--engine", engine, "--json")
+    _assert_close(rep["rms"], RUNS[key], key)
+
+
+def _walk(got, want, where: str, abs_tol: float = 1e-12) -> None:
+    if isinstance(want, dict):
+        for k, v in want.items():
+            assert k in got, f"{where}.{k} missing"
+            _walk(got[k], v, f"{where}.{k}", abs_tol)
+    elif isinstance(want, list):
+        assert len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want)):
+            _walk(g, w, f"{where}[{i}]", abs_tol)
+    elif isinstance(want, float):
+        assert got == pytest.approx(want, rel=REL, abs=abs_tol, nan_ok=True), f"{where}: {got!r} != {want!r}"
+    else:
+        assert got == want, f"{where}: {got!r} != {want!r}"
+
+
+def test_validate_unchanged(capsys):
+    _walk(_cli_json(capsys, "validate", "--json"), json.loads((GOLDEN / "validate.json").read_text()),
+          "validate", abs_tol=1e-9)  # relative errors: rounding-level ones (1e-16…1e-10) may move
+
+
+def test_reproduce_quick_table3_unchanged(tmp_path):
+    assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
+    got = json.loads((tmp_path / "table3.json").read_text())
+    _walk(got, json.loads((GOLDEN / "table3_quick.json").read_text()), "table3")
