@@ -1,12 +1,19 @@
-"""Named controllers: what ``--mode NAME`` builds, for the command line, sweeps and reproduction.
+"""Named modes: what ``--mode NAME`` builds, for the command line, sweeps, the reproduction,
+figures and recordings. One registration per mode; everything downstream reads it.
 
-``semiactive`` is the paper's controller exactly as published (SPEC §5). Variants are added
-here with a one-line reason; each keeps to signals a real vehicle measures.
+A mode is a controller (or none) and the damper device it drives by default. ``semiactive`` is
+the paper's controller exactly as published (docs/model.md §5). Each realizable controller keeps
+to signals a real vehicle measures; entries marked ``reference`` are bounds, never achievable.
+
+To add a controller: write ``controllers/my_law.py`` with a class following
+:class:`controllers.base.Controller` and a factory ``make(params, dt, wheelset_input)``, then
+register it here with one :func:`register` call (name, description, label, style, citation).
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
 
 from railmr_mj.model.params import Params
 
@@ -14,15 +21,105 @@ from .base import Controller
 from .comfort_lqg import make as _comfort
 from .lqg import LQGController
 
-__all__ = ["CONTROLLERS", "make_controller", "CONTROL_DT"]
+__all__ = ["ModeEntry", "MODES", "CONTROLLERS", "register", "make_controller", "CONTROL_DT",
+           "mode_names", "row_key"]
 
 CONTROL_DT = 1e-3  # s, control rate of the semiactive controllers (1 kHz)
 
+Factory = Callable[[Params, float, str], Controller]
 
+
+@dataclass(frozen=True)
+class ModeEntry:
+    """A registered mode.
+
+    Attributes
+    ----------
+    name : str
+        ``--mode`` value.
+    description : str
+        One line for the CLI help and the tables.
+    label : str
+        Short label of tables, figure legends and recordings.
+    style : Mapping
+        Matplotlib line style (``color``, ``lw``, ``ls``).
+    citation : str
+        Where the law comes from.
+    factory : callable or None
+        ``factory(params, dt, wheelset_input) -> Controller``; None for a fixed mode.
+    scenario_mode : str
+        The engine-level mode: ``passive`` (viscous), ``passive-off``, ``passive-on`` (fixed
+        voltage) or ``controlled``.
+    device : str
+        The damper device the mode drives unless a run names another (``railmr_mj.sim.devices``).
+    reproduction : bool
+        A row of ``railmr reproduce``'s Table 3.
+    reference : bool
+        A bound (reads the true state or uses an ideal device): never shown as achievable.
+    """
+
+    name: str
+    description: str
+    label: str
+    style: Mapping = field(default_factory=dict)
+    citation: str = ""
+    factory: Factory | None = None
+    scenario_mode: str = "controlled"
+    device: str = "spencer-mr"
+    reproduction: bool = False
+    reference: bool = False
+
+    @property
+    def row(self) -> str:
+        """Key of the mode's row in tables (``table3.json``): the name with ``_`` for ``-``."""
+        return row_key(self.name)
+
+
+MODES: dict[str, ModeEntry] = {}
+
+
+def row_key(name: str) -> str:
+    return name.replace("-", "_")
+
+
+def register(name: str, description: str, label: str, style: Mapping | None = None,
+             citation: str = "", scenario_mode: str = "controlled", device: str = "spencer-mr",
+             reproduction: bool = False, reference: bool = False):
+    """Decorator: register a controller factory (or None, via ``register(...)(None)``)."""
+    def wrap(factory: Factory | None) -> Factory | None:
+        if name in MODES:
+            raise ValueError(f"mode {name!r} is registered already")
+        if (factory is None) != (scenario_mode != "controlled"):
+            raise ValueError(f"mode {name!r}: a controlled mode needs a factory, a fixed one none")
+        MODES[name] = ModeEntry(name, description, label, dict(style or {}), citation, factory,
+                                scenario_mode, device, reproduction, reference)
+        return factory
+    return wrap
+
+
+_PAPER = "Liao & Wang (2003), J. Intell. Mater. Syst. Struct. 14, 161–172"
+
+register("passive", "viscous secondary dampers csz (no MR damper)", "Passive",
+         dict(color="0.35", lw=1.2), _PAPER + ", Table 3", scenario_mode="passive",
+         device="viscous", reproduction=True)(None)
+register("passive-off", "MR dampers at 0 V", "Passive Off", dict(color="tab:blue", lw=1.0),
+         _PAPER + ", Table 3", scenario_mode="passive-off", reproduction=True)(None)
+register("passive-on", "MR dampers at the maximum voltage", "Passive On",
+         dict(color="tab:orange", lw=1.0), _PAPER + ", Table 3", scenario_mode="passive-on",
+         reproduction=True)(None)
+
+
+@register("semiactive", "paper LQG (Q, R, Qf, Rf of docs/model.md §5) + Equation 20",
+          "Semiactive (paper)", dict(color="tab:red", lw=1.2), _PAPER + ", Eqs. 17–20",
+          reproduction=True)
 def _paper(params: Params, dt: float, wheelset_input: str) -> Controller:
     return LQGController(params, dt=dt, wheelset_input=wheelset_input)
 
 
+@register("semiactive-kf", "paper LQG weights, estimator with correlated track noise",
+          "Semiactive, correlated KF", dict(color="tab:purple", lw=1.0, ls="--"),
+          _PAPER + ", with the correlated-noise Kalman filter (docs/model.md §5)",
+          reproduction=True)
 def _correlated_kf(params: Params, dt: float, wheelset_input: str) -> Controller:
     # The track reaches the measured truck accelerations directly (H w): an estimator that
     # models that correlation tracks the state; the paper's treats it as small sensor noise.
@@ -30,18 +127,44 @@ def _correlated_kf(params: Params, dt: float, wheelset_input: str) -> Controller
                          noise_correlation="include", hold="foh")
 
 
-CONTROLLERS: dict[str, tuple[Callable[[Params, float, str], Controller], str]] = {
-    "semiactive": (_paper, "paper LQG (Q, R, Qf, Rf of SPEC §5) + Equation 20"),
-    "semiactive-kf": (_correlated_kf, "paper LQG weights, estimator with correlated track noise"),
-    # Ride comfort is judged on accelerations: weight those, not displacements (see the module).
-    "semiactive-comfort": (_comfort, "acceleration-weighted LQG (car body + passenger points), "
-                                     "correlated-noise estimator + Equation 20"),
-}
+# Ride comfort is judged on accelerations: weight those, not displacements (see the module).
+register("semiactive-comfort", "acceleration-weighted LQG (car body + passenger points), "
+         "correlated-noise estimator + Equation 20", "Semiactive, comfort LQG",
+         dict(color="tab:green", lw=1.2, ls="--"),
+         "railmr (controllers/comfort_lqg.py); output-weighted LQR, Anderson & Moore §3.4",
+         reproduction=True)(_comfort)
+
+
+def mode_names() -> tuple[str, ...]:
+    return tuple(MODES)
+
+
+def controller_names() -> tuple[str, ...]:
+    return tuple(n for n, e in MODES.items() if e.factory is not None)
+
+
+class _ControllersView(Mapping):
+    """``CONTROLLERS[name] -> (factory, description)`` of the controlled modes (compatibility)."""
+
+    def __getitem__(self, name: str):
+        e = MODES[name]
+        if e.factory is None:
+            raise KeyError(name)
+        return e.factory, e.description
+
+    def __iter__(self):
+        return iter(controller_names())
+
+    def __len__(self) -> int:
+        return len(controller_names())
+
+
+CONTROLLERS: Mapping[str, tuple[Factory, str]] = _ControllersView()
 
 
 def make_controller(name: str, params: Params, dt: float = CONTROL_DT,
                     wheelset_input: str = "paper") -> Controller:
-    """Build the controller ``name`` (see :data:`CONTROLLERS`)."""
+    """Build the controller of mode ``name`` (see :data:`MODES`)."""
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[name][0](params, dt, wheelset_input)
+    return MODES[name].factory(params, dt, wheelset_input)
