@@ -3,6 +3,12 @@
 One job: turn the time series of a :class:`railmr_mj.sim.scenario.Result` (or plain arrays) into
 the numbers the reproduction reports. Nothing here simulates.
 
+**The metric registry.** A metric is defined once, with :func:`register_metric`: its name, unit,
+description and a function of (Result, t_start in s) → float. Every registered metric appears in
+``railmr run``'s printout and JSON (``metrics``), ``summary.json``, a sweep's results table (column
+``metric.column``) and the reproduction's tables, with no further edit. :func:`evaluate` computes
+them all.
+
 Sign convention (that of ``Result``): ``force`` is the damper force on the car body, positive
 up, and ``deflection_rate`` is δ̇ of the secondary vertical deflection δ = (car side) − (truck
 side). A damper that dissipates resists δ̇, so its force on the car body has the opposite sign:
@@ -12,12 +18,19 @@ f = −c·δ̇, power −c·δ̇² ≤ 0 at every instant.
 
 from __future__ import annotations
 
-from typing import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
-import scipy.signal
+
+from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS, TABLE3_NAMES, TABLE3_UNITS
 
 __all__ = [
+    "Metric",
+    "METRICS",
+    "register_metric",
+    "evaluate",
+    "metric_units",
     "TABLE3_KEYS",
     "psd",
     "rms_table",
@@ -29,8 +42,6 @@ __all__ = [
     "mean_and_spread",
 ]
 
-TABLE3_KEYS = ("vertical", "pitch", "roll", "fr", "fl", "rr", "rl")
-"""Table 3 rows: car-body z̈c (m/s²), φ̈c (rad/s²), θ̈c (rad/s²), passenger points (m/s²)."""
 
 
 def psd(x: np.ndarray, dt: float, segment: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
@@ -57,6 +68,9 @@ def psd(x: np.ndarray, dt: float, segment: float = 4.0) -> tuple[np.ndarray, np.
     x = np.asarray(x, dtype=float)
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be > 0 s, got {dt!r}")
+    # Imported here: scipy.signal costs ~1 s of start-up that every run would pay otherwise.
+    import scipy.signal
+
     n = x.shape[0]
     nper = int(min(n, max(8, round(segment / dt))))
     f, pxx = scipy.signal.welch(x, fs=1.0 / dt, window="hann", nperseg=nper, noverlap=nper // 2,
@@ -69,7 +83,7 @@ def signals(result, t_start: float = 0.0) -> dict[str, np.ndarray]:
     """The seven Table 3 signals of a Result from ``t_start`` (s): {key: (T,) array}."""
     w = result.window(t_start)
     out = {"vertical": result.qdd[w, 0], "pitch": result.qdd[w, 1], "roll": result.qdd[w, 2]}
-    for i, key in enumerate(("fr", "fl", "rr", "rl")):
+    for i, key in enumerate(PASSENGER_POINTS):
         out[key] = result.passenger[w, i]
     return out
 
@@ -143,3 +157,80 @@ def mean_and_spread(rows: Iterable[Mapping[str, float]]) -> tuple[dict[str, floa
     spread = {k: float(np.std([r[k] for r in rows], ddof=1)) if len(rows) > 1 else 0.0
               for k in keys}
     return mean, spread
+
+
+# --------------------------------------------------------------------------------------------
+# Registry
+# --------------------------------------------------------------------------------------------
+
+MetricFunction = Callable[[Any, float], float]
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A registered metric: ``func(result, t_start) -> float`` in ``unit``.
+
+    ``group`` ``"rms"`` marks the RMS set that ``railmr run``'s ``rms`` key and
+    ``Result.rms`` have always held; ``column`` is its name in a sweep's results table.
+    """
+
+    name: str
+    unit: str
+    description: str
+    func: MetricFunction
+    column: str
+    group: str = ""
+
+
+METRICS: dict[str, Metric] = {}
+
+
+def register_metric(name: str, unit: str, description: str, column: str | None = None,
+                    group: str = ""):
+    """Decorator: register ``func(result, t_start) -> float`` as metric ``name``."""
+    def wrap(func: MetricFunction) -> MetricFunction:
+        if name in METRICS:
+            raise ValueError(f"metric {name!r} is registered already")
+        METRICS[name] = Metric(name, unit, description, func, column or name, group)
+        return func
+    return wrap
+
+
+def _rms(a: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(a))))
+
+
+def _table3_metric(key: str) -> MetricFunction:
+    col = TABLE3_KEYS.index(key)
+
+    def rms(result, t_start: float) -> float:
+        w = result.window(t_start)
+        return _rms(result.qdd[w, col] if col < 3 else result.passenger[w, col - 3])
+    return rms
+
+
+for _key in TABLE3_KEYS:
+    register_metric(_key, TABLE3_UNITS[_key], f"RMS {TABLE3_NAMES[_key]} acceleration",
+                    column=f"rms_{_key}", group="rms")(_table3_metric(_key))
+
+
+@register_metric("damper_force", "N", "RMS secondary damper force, all four dampers",
+                 column="rms_damper_force", group="rms")
+def _damper_force(result, t_start: float) -> float:
+    return _rms(result.force[result.window(t_start)])
+
+
+@register_metric("damper_deflection", "m", "RMS secondary damper deflection, all four dampers",
+                 column="rms_damper_deflection", group="rms")
+def _damper_deflection(result, t_start: float) -> float:
+    return _rms(result.deflection[result.window(t_start)])
+
+
+def evaluate(result, t_start: float = 0.0, group: str | None = None) -> dict[str, float]:
+    """Every registered metric (or those of ``group``) of ``result`` from ``t_start`` (s)."""
+    return {m.name: float(m.func(result, t_start)) for m in METRICS.values()
+            if group is None or m.group == group}
+
+
+def metric_units() -> dict[str, str]:
+    return {m.name: m.unit for m in METRICS.values()}

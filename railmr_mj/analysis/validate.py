@@ -19,7 +19,8 @@ from railmr_mj.model.analytic import build_matrices, state_space
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import periodic_profile, random_track_for_run
 from railmr_mj.sim.mujoco.linearize import mujoco_matrices
-from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 __all__ = ["Check", "matrix_checks", "eigenvalue_checks", "time_domain_checks", "validate",
            "SIGNALS"]

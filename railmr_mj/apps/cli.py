@@ -9,7 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
+from railmr_mj.analysis.metrics import metric_units
+from railmr_mj.analysis.validate import format_report, validate
+from railmr_mj.apps import sweep
+from railmr_mj.apps.manifest import manifest
+from railmr_mj.apps.run_args import add_common, add_run_arguments, runspec_from_args
+from railmr_mj.model.analytic import build_matrices, modes, state_space
 from railmr_mj.model.params import Params, ParamsError, load_params
+from railmr_mj.model.track import TrackError
+from railmr_mj.sim.mujoco.linearize import mujoco_modes
+from railmr_mj.sim.runspec import RunSpec
+from railmr_mj.sim.scenario import Result, SimulationDiverged
+from railmr_mj.sim.simulate import simulate
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
@@ -29,16 +40,9 @@ def _params(args: argparse.Namespace) -> Params:
     return params
 
 
-def _choice(value: str, valid: tuple[str, ...], flag: str) -> str:
-    if value not in valid:
-        raise UsageError(f"unknown {flag} {value!r}; valid: {', '.join(valid)}")
-    return value
-
-
 # --- matrices / modes ---------------------------------------------------------------------
 
 def cmd_matrices(args: argparse.Namespace) -> int:
-    from railmr_mj.model.analytic import build_matrices
 
     mat = build_matrices(_params(args), args.config, args.wheelset_input)
     names = ("M", "C", "K", "Fu", "Fw")
@@ -62,11 +66,9 @@ def _print_modes(result: dict, title: str) -> None:
 def cmd_modes(args: argparse.Namespace) -> int:
     params = _params(args)
     if args.engine == "mujoco":
-        from railmr_mj.sim.mujoco.linearize import mujoco_modes
 
         result = mujoco_modes(params, args.config, args.wheelset_input)
     else:
-        from railmr_mj.model.analytic import build_matrices, modes, state_space
 
         mat = build_matrices(params, args.config, args.wheelset_input)
         result = modes(state_space(mat), mat)
@@ -79,94 +81,78 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 # --- run --------------------------------------------------------------------------------
 
-def _profile(args: argparse.Namespace, params: Params):
-    from railmr_mj.model import track
-
-    name = args.track
-    if name == "periodic":
-        return track.periodic_profile(params.periodic_track)
-    if name.lower().endswith(".csv"):
-        return track.csv_profile(Path(name), vehicle=params.vehicle)
-    _choice(name, tuple(track.SPECTRA) + ("periodic", "FILE.csv"), "--track")
-    if args.level is None:
-        from railmr_mj.analysis.calibration import paper_level
-
-        args.level = paper_level(name)
-    if not (np.isfinite(args.level) and args.level >= 0):
-        raise UsageError(f"--level must be a finite number >= 0, got {args.level}")
-    return track.random_track_for_run(name, args.duration, params.vehicle, seed=args.seed, level=args.level)
-
-
 def scenario_from_args(args: argparse.Namespace):
-    """The Scenario a ``railmr run`` command line describes (also used to replay sweep runs).
+    """The Scenario a ``railmr run`` command line describes: (Scenario, Params, RailProfile)."""
+    spec = runspec_from_args(args)
+    params = spec.load_params()
+    sc = spec.scenario(params)
+    return sc, params, sc.profile
 
-    Returns (Scenario, Params, RailProfile).
-    """
-    from controllers.registry import CONTROLLERS, make_controller
-    from railmr_mj.sim.scenario import MODES, Scenario
 
-    modes = tuple(m for m in MODES if m != "controlled") + tuple(CONTROLLERS)
-    _choice(args.mode, modes, "--mode")
-    params = _params(args)
-    if not args.duration > 0:
-        raise UsageError(f"--duration must be > 0 s, got {args.duration}")
-    profile = _profile(args, params)
-    controller, mode = None, args.mode
-    if args.mode in CONTROLLERS:
-        controller = make_controller(args.mode, params, wheelset_input=args.wheelset_input)
-        mode = "controlled"
-    sc = Scenario(params=params, profile=profile, duration=args.duration, mode=mode,
-                  controller=controller, dt=args.dt, wheelset_input=args.wheelset_input,
-                  seed=args.seed, sensor_noise=args.sensor_noise)
-    return sc, params, profile
+def run_report(spec: RunSpec, res: Result, params: Params) -> dict:
+    """The JSON of ``railmr run`` (and of a sweep's summary.json): keys stay, new ones add."""
+    t_start = spec.t_start
+    return {"mode": spec.mode, "track": spec.track, "engine": spec.engine,
+            "duration_s": spec.duration, "speed_m_s": params.vehicle.V, "seed": spec.seed,
+            "level": spec.resolved_level(), "device": res.meta.get("device"),
+            "rms": res.rms(t_start), "metrics": res.metrics(t_start), "units": metric_units(),
+            "metrics_from_s": t_start, "wall_time_s": res.wall_time}
+
+
+def _run_manifest(spec: RunSpec, args: argparse.Namespace, params: Params, res: Result,
+                  profile_description: str) -> dict:
+    run = {"mode": spec.mode, "track": spec.track, "level": spec.resolved_level(),
+           "speed_kmh": spec.speed_kmh, "duration": spec.duration, "settle": spec.settle,
+           "wheelset_input": spec.wheelset_input, "sensor_noise": spec.sensor_noise,
+           "device": spec.device, "profile": profile_description}
+    n_steps = int(round(spec.duration / spec.dt))
+    return manifest(run, spec.engine, params, spec.seed, n_steps, spec.dt, None, res.wall_time)
+
+
+def _write_run(out: Path, res: Result, report: dict) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / "timeseries.npz", t=res.t, q=res.q, qd=res.qd, qdd=res.qdd,
+                        passenger=res.passenger, deflection=res.deflection,
+                        deflection_rate=res.deflection_rate, force=res.force,
+                        force_desired=res.force_desired, voltage_command=res.voltage_command,
+                        voltage=res.voltage, rails=res.rails)
+    (out / "summary.json").write_text(json.dumps(report, indent=2))
+
+
+def _print_run(spec: RunSpec, res: Result, params: Params, report: dict, profile: str) -> None:
+    print(f"{spec.mode} on {profile}, {spec.duration:g} s at {params.vehicle.V:.2f} m/s "
+          f"({spec.engine} engine, {res.wall_time:.2f} s wall); metrics from t = {spec.t_start:g} s:")
+    units = report["units"]
+    for key, value in report["metrics"].items():
+        print(f"  {key:<18} {value:11.4e} {units[key]}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from railmr_mj.sim.scenario import simulate
-
-    sc, params, profile = scenario_from_args(args)
-    res = simulate(sc, engine=args.engine, progress=args.duration >= 5 and not args.json)
-    summary = res.rms(t_start=min(args.settle, 0.5 * args.duration))
-    report = {"mode": args.mode, "track": args.track, "engine": args.engine, "duration_s": args.duration,
-              "speed_m_s": params.vehicle.V, "seed": args.seed, "level": args.level,
-              "rms": summary, "wall_time_s": res.wall_time}
+    spec = runspec_from_args(args)
+    params = spec.load_params()
+    sc = spec.scenario(params)
+    res = simulate(sc, engine=spec.engine, progress=spec.duration >= 5 and not args.json)
+    report = run_report(spec, res, params)
     if args.rerun or args.out:
-        from railmr_mj.apps.manifest import manifest
-
-        run = {"mode": args.mode, "track": args.track, "level": args.level, "speed_kmh": args.speed,
-               "duration": args.duration, "settle": args.settle, "wheelset_input": args.wheelset_input,
-               "sensor_noise": args.sensor_noise, "profile": profile.description}
-        report["manifest"] = manifest(run, args.engine, params, args.seed, sc.n_steps, args.dt, None,
-                                      res.wall_time)
+        report["manifest"] = _run_manifest(spec, args, params, res, sc.profile.description)
     if args.rerun:
-        from railmr_mj.apps.recording import record
+        from railmr_mj.apps.recording import record  # rerun's start-up only when recording
 
         record(res, params, args.rerun, exaggeration=args.rerun_exaggeration, fps=args.rerun_fps,
                manifest=report["manifest"])
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(out / "timeseries.npz", t=res.t, q=res.q, qd=res.qd, qdd=res.qdd,
-                            passenger=res.passenger, deflection=res.deflection,
-                            deflection_rate=res.deflection_rate, force=res.force,
-                            force_desired=res.force_desired, voltage_command=res.voltage_command,
-                            voltage=res.voltage, rails=res.rails)
-        (out / "summary.json").write_text(json.dumps(report, indent=2))
+        _write_run(Path(args.out), res, report)
     if args.json:
         print(json.dumps({k: v for k, v in report.items() if k != "manifest"}))
-        return 0
-    units = {"vertical": "m/s²", "pitch": "rad/s²", "roll": "rad/s²", "damper_force": "N",
-             "damper_deflection": "m"}
-    print(f"{args.mode} on {profile.description}, {args.duration:g} s at {params.vehicle.V:.2f} m/s "
-          f"({args.engine} engine, {res.wall_time:.2f} s wall); RMS from t = {min(args.settle, 0.5 * args.duration):g} s:")
-    for key, value in summary.items():
-        print(f"  {key:<18} {value:11.4e} {units.get(key, 'm/s²')}")
+    else:
+        _print_run(spec, res, params, report, sc.profile.description)
     return 0
 
 
 # --- reproduce --------------------------------------------------------------------------
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    # The reproduction (and matplotlib's ~0.6 s start-up) is imported only when it runs.
     from railmr_mj.reproduction.reproduce import reproduce
 
     result = reproduce(Path(args.out), engine=args.engine, quick=args.quick, params=_params(args))
@@ -187,7 +173,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 # --- damper demo ------------------------------------------------------------------------
 
 def cmd_damper_demo(args: argparse.Namespace) -> int:
-    from railmr_mj.reproduction.damper_demo import figure4_demo
+    from railmr_mj.reproduction.damper_demo import figure4_demo  # as in cmd_reproduce
 
     demo = figure4_demo(_params(args))
     errors = demo["rms_error"]
@@ -203,7 +189,6 @@ def cmd_damper_demo(args: argparse.Namespace) -> int:
 # --- validate ---------------------------------------------------------------------------
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from railmr_mj.analysis.validate import format_report, validate
 
     if not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration}")
@@ -218,11 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="railmr", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--params", metavar="FILE", help="TOML file overriding any parameters")
-        p.add_argument("--json", action="store_true", help="machine-readable output")
-        p.add_argument("--wheelset-input", choices=("paper", "rigid"), default="paper",
-                       help="wheelset input reading (SPEC §4; default paper)")
+    common = add_common
 
     p = sub.add_parser("matrices", help="print M, C, K, Fu, Fw")
     common(p)
@@ -235,36 +216,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engine", choices=("analytic", "mujoco"), default="analytic")
     p.set_defaults(func=cmd_modes)
 
-    p = sub.add_parser("run", help="simulate one run and print its RMS summary")
-    common(p)
-    p.add_argument("--mode", default="passive",
-                   help="passive | passive-off | passive-on | semiactive | semiactive-kf | "
-                        "semiactive-comfort")
-    p.add_argument("--sensor-noise", type=float, default=0.0,
-                   help="std of white noise on each measured acceleration (m/s², rad/s²)")
-    p.add_argument("--track", default="fra6", help="fra1…fra6 | erri-low | erri-high | periodic | FILE.csv")
-    p.add_argument("--level", type=float, default=None,
-                   help="amplitude factor of a random track (default: the paper level of the "
-                        "spectrum, at which the paper vehicle's Passive vertical RMS is 6.9e-3 m/s²)")
-    p.add_argument("--speed", type=float, default=None, help="km/h (default: the parameters' V)")
-    p.add_argument("--duration", type=float, default=10.0, help="s")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--dt", type=float, default=5e-4, help="engine step, s")
-    p.add_argument("--settle", type=float, default=1.0, help="s discarded before the RMS")
-    p.add_argument("--engine", choices=("analytic", "mujoco"), default="analytic")
-    p.add_argument("--out", metavar="DIR", help="write timeseries.npz and summary.json here")
-    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run")
-    p.add_argument("--rerun-exaggeration", type=float, default=200.0,
-                   help="factor on the motions in the recording's 3D scene (default 200)")
-    p.add_argument("--rerun-fps", type=float, default=50.0,
-                   help="rate of the recording's 3D scene, Hz (time series stay at full rate)")
+    p = sub.add_parser("run", help="simulate one run and print its metrics")
+    add_run_arguments(p)
     p.set_defaults(func=cmd_run)
 
-    from railmr_mj.apps import sweep as _sweep
-
     p = sub.add_parser("sweep", help="grid of runs on a local process pool or Dask (resumable)")
-    _sweep.add_arguments(p)
-    p.set_defaults(func=_sweep.cmd_sweep)
+    sweep.add_arguments(p)
+    p.set_defaults(func=sweep.cmd_sweep)
 
     p = sub.add_parser("validate", help="cross-check the MuJoCo engine against the analytic one")
     common(p)
@@ -292,8 +250,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from railmr_mj.model.track import TrackError
-    from railmr_mj.sim.scenario import SimulationDiverged
 
     try:
         return args.func(args)

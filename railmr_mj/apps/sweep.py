@@ -25,6 +25,7 @@ import dataclasses
 import json
 import multiprocessing
 import os
+import shlex
 import sys
 import tempfile
 import time
@@ -33,6 +34,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
+import pyarrow as pa
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from railmr_mj.analysis.metrics import METRICS, metric_units
+from railmr_mj.apps.manifest import manifest
+from railmr_mj.apps.run_args import CommandError, parse_run_command
 from railmr_mj.apps.sweep_spec import (  # noqa: F401  (re-exported: the sweep API lives here)
     ENGINES,
     SPEC_KEYS,
@@ -43,6 +51,8 @@ from railmr_mj.apps.sweep_spec import (  # noqa: F401  (re-exported: the sweep A
     valid_modes,
 )
 from railmr_mj.model.analytic import WHEELSET_INPUTS
+from railmr_mj.model.params import load_params
+from railmr_mj.sim.simulate import simulate
 
 __all__ = [
     "SweepError",
@@ -57,54 +67,32 @@ __all__ = [
     "cmd_sweep",
     "valid_modes",
     "SPEC_KEYS",
-    "RMS_COLUMNS",
+    "column_types",
 ]
-
-RMS_COLUMNS = ("vertical", "pitch", "roll", "fr", "fl", "rr", "rl", "damper_force", "damper_deflection")
 
 
 def simulate_case(case: Case):
-    """Run one case exactly as ``railmr run`` with its replay command does.
+    """Run one case exactly as ``railmr run`` with its replay command does (the same RunSpec).
 
-    Returns (Result, Params used, RMS dict, t_start). The replay argv is parsed by the real
-    ``railmr`` parser and the parameters and track come from the CLI's own helpers, so the
-    command line is the single definition of a run (``tests/test_sweep.py`` also checks the
+    Returns (Result, Params used, RMS dict, t_start) (``tests/test_sweep.py`` also checks the
     RMS values against ``railmr run --json`` bit for bit).
     """
-    from railmr_mj.apps import cli
-    from railmr_mj.sim.scenario import simulate
-
-    args = _parse_run(case.command())
-    sc, params, _ = cli.scenario_from_args(args)
-    res = simulate(sc, engine=args.engine, progress=False)
-    t_start = min(args.settle, 0.5 * args.duration)
-    return res, params, res.rms(t_start=t_start), t_start
+    spec = case.runspec()
+    params = spec.load_params()
+    res = simulate(spec.scenario(params), engine=spec.engine, progress=False)
+    return res, params, res.rms(t_start=spec.t_start), spec.t_start
 
 
-_PARSER = None
-
-
-def _parse_run(command: Sequence[str]) -> argparse.Namespace:
-    """Parse a ``railmr run …`` argv with the real parser (SweepError instead of exiting)."""
-    argv = list(command)
-    if argv and Path(argv[0]).name == "railmr":
-        argv = argv[1:]
+def _failure(case: Case, exc: Exception, base: dict[str, Any], wall: float) -> dict[str, Any]:
+    n_steps = int(round(case.duration / case.dt))
     try:
-        args = _parser().parse_args(argv)
-    except SystemExit:
-        raise SweepError(f"not a valid railmr command line: {' '.join(argv)}") from None
-    if args.command != "run":
-        raise SweepError(f"replay takes a 'railmr run' command, got {args.command!r}")
-    return args
-
-
-def _parser() -> argparse.ArgumentParser:
-    global _PARSER
-    if _PARSER is None:
-        from railmr_mj.apps.cli import build_parser
-
-        _PARSER = build_parser()
-    return _PARSER
+        params = case.runspec().load_params()
+        man = manifest(case.to_dict(), case.engine, params, case.seed, n_steps, case.dt,
+                       case.command(), wall)
+    except Exception:  # the parameters themselves may be what failed
+        man = None
+    return {**base, "status": "failed", "error_type": type(exc).__name__,
+            "error": str(exc), "traceback": traceback.format_exc(), "manifest": man}
 
 
 def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
@@ -113,63 +101,45 @@ def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
     Returns the JSON-ready content of ``summary.json`` (``status`` "ok") or of ``error.json``
     (``status`` "failed", with the error type, message and traceback). The caller writes it.
     """
-    from railmr_mj.apps.manifest import manifest
-    from railmr_mj.model.params import load_params
-
     case = Case.from_dict(case_dict)
     start = time.perf_counter()
-    n_steps = int(round(case.duration / case.dt))
     base = {"run_id": case.run_id, "run": case.run_parameters(),
-            "replay": " ".join(_quote(a) for a in case.command())}
+            "replay": shlex.join(case.command())}
     try:
         res, params, rms, t_start = simulate_case(case)
     except Exception as exc:  # a failed run is data: record it, let the others go on
-        wall = time.perf_counter() - start
-        try:
-            params = load_params(case.params)
-            if case.speed_kmh is not None:
-                params = params.replace("vehicle", V=case.speed_kmh / 3.6)
-            man = manifest(case.to_dict(), case.engine, params, case.seed, n_steps, case.dt,
-                           case.command(), wall)
-        except Exception:  # the parameters themselves may be what failed
-            man = None
-        return {**base, "status": "failed", "error_type": type(exc).__name__,
-                "error": str(exc), "traceback": traceback.format_exc(), "manifest": man}
+        return _failure(case, exc, base, time.perf_counter() - start)
     wall = time.perf_counter() - start
-    man = manifest(case.to_dict(), case.engine, params, case.seed, n_steps, case.dt,
+    man = manifest(case.to_dict(), case.engine, params, case.seed, res.meta["n_steps"], case.dt,
                    case.command(), wall)
-    return {**base, "status": "ok", "rms": rms, "rms_from_s": t_start,
-            "speed_m_s": params.vehicle.V, "profile": res.meta.get("profile"),
-            "wall_time_s": wall, "manifest": man}
-
-
-def _quote(arg: str) -> str:
-    import shlex
-
-    return shlex.quote(arg)
+    return {**base, "status": "ok", "rms": rms, "metrics": res.metrics(t_start),
+            "units": metric_units(), "rms_from_s": t_start, "speed_m_s": params.vehicle.V,
+            "profile": res.meta.get("profile"), "wall_time_s": wall, "manifest": man}
 
 
 def replay(command: Sequence[str]) -> dict[str, Any]:
     """Run a ``railmr run …`` command line (as in a manifest) through :func:`execute_case`.
 
-    The argv is parsed by the real ``railmr`` parser, so every flag means what it means
-    on the command line; returns the summary dict (``rms`` holds the RMS values).
+    The argv is parsed with the ``railmr run`` flags, so every flag means what it means on the
+    command line; returns the summary dict (``rms`` holds the RMS values).
     """
-    from railmr_mj.model.params import load_params
-
-    args = _parse_run(command)
-    params_path = str(Path(args.params).resolve()) if args.params else None
-    track_name = args.track
-    track_sha = None
+    try:
+        spec, _ = parse_run_command(command)
+    except CommandError as exc:
+        raise SweepError(f"not a valid railmr command line: {' '.join(command)} ({exc})") from None
+    track_name, track_sha = spec.track, None
     if track_name.lower().endswith(".csv"):
         track_name = str(Path(track_name).resolve())
         track_sha = _sha256_file(Path(track_name))
-    case = Case(mode=args.mode, track=track_name, level=float(args.level),
-                speed_kmh=None if args.speed is None else float(args.speed), seed=int(args.seed),
-                duration=float(args.duration), engine=args.engine, dt=float(args.dt),
-                params=params_path, settle=float(args.settle),
-                wheelset_input=args.wheelset_input, sensor_noise=float(args.sensor_noise),
-                params_sha256=load_params(params_path).digest(), track_sha256=track_sha)
+    params_path = str(Path(spec.params).resolve()) if spec.params else None
+    level = spec.resolved_level()
+    case = Case(mode=spec.mode, track=track_name, level=float(1.0 if level is None else level),
+                speed_kmh=spec.speed_kmh, seed=int(spec.seed), duration=float(spec.duration),
+                engine=spec.engine, dt=float(spec.dt), params=params_path,
+                settle=float(spec.settle), wheelset_input=spec.wheelset_input,
+                sensor_noise=float(spec.sensor_noise),
+                params_sha256=load_params(params_path).digest(), track_sha256=track_sha,
+                device=spec.device)
     return execute_case(case.to_dict())
 
 
@@ -220,40 +190,44 @@ def _row(case: Case, run_dir: Path, out: Path) -> dict[str, Any]:
     row["status"] = "ok" if summary else ("failed" if error else "missing")
     row["error"] = (f"{error.get('error_type', 'Error')}: {error.get('error', '')}" if error else None)
     row.update(case.run_parameters())
-    rms = (summary or {}).get("rms", {})
-    for key in RMS_COLUMNS:
-        row[f"rms_{key}"] = rms.get(key)
+    values = (summary or {}).get("metrics") or (summary or {}).get("rms", {})
+    for m in METRICS.values():
+        row[m.column] = values.get(m.name)
     src = summary or error or {}
     row["wall_time_s"] = src.get("wall_time_s") if summary else (src.get("manifest") or {}).get("wall_time_s")
     row["run_dir"] = str(run_dir.relative_to(out))
     return row
 
 
-_COLUMN_TYPES = {
+_RUN_COLUMN_TYPES = {
     "run_id": "string", "status": "string", "error": "string", "mode": "string",
     "track": "string", "level": "float64", "speed_kmh": "float64", "seed": "int64",
     "duration": "float64", "engine": "string", "dt": "float64", "params": "string",
     "settle": "float64", "wheelset_input": "string", "sensor_noise": "float64",
-    **{f"rms_{k}": "float64" for k in RMS_COLUMNS}, "wall_time_s": "float64", "run_dir": "string",
 }
-COLUMNS = tuple(_COLUMN_TYPES)
+
+
+def column_types() -> dict[str, str]:
+    """Columns of results.csv/parquet: the run's parameters, then every registered metric."""
+    return {**_RUN_COLUMN_TYPES, **{m.column: "float64" for m in METRICS.values()},
+            "wall_time_s": "float64", "run_dir": "string"}
 
 
 def _write_tables(rows: list[dict[str, Any]], out: Path) -> tuple[Path, Path]:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
 
+    types = column_types()
+    columns = tuple(types)
     csv_path, pq_path = out / "results.csv", out / "results.parquet"
     fd, tmp = tempfile.mkstemp(prefix=".results.csv.", suffix=".tmp", dir=out)
     with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
-        writer.writerow(COLUMNS)
+        writer.writerow(columns)
         for r in rows:
             writer.writerow(["" if r[c] is None else (repr(r[c]) if isinstance(r[c], float) else r[c])
-                             for c in COLUMNS])
+                             for c in columns])
     os.replace(tmp, csv_path)
-    schema = pa.schema([(c, getattr(pa, t)()) for c, t in _COLUMN_TYPES.items()])
-    table = pa.Table.from_pylist([{c: r[c] for c in COLUMNS} for r in rows], schema=schema)
+    schema = pa.schema([(c, getattr(pa, t)()) for c, t in types.items()])
+    table = pa.Table.from_pylist([{c: r[c] for c in columns} for r in rows], schema=schema)
     fd, tmp = tempfile.mkstemp(prefix=".results.parquet.", suffix=".tmp", dir=out)
     os.close(fd)
     pq.write_table(table, tmp)
@@ -302,8 +276,7 @@ class SweepReport:
 def _run_pool(pending: list[Case], workers: int, on_done, on_lost) -> None:
     ctx = multiprocessing.get_context("forkserver")  # no fork of a threaded parent
     # Workers fork from a server that has imported the simulation stack once.
-    ctx.set_forkserver_preload(["railmr_mj.apps.sweep", "railmr_mj.sim.scenario", "railmr_mj.sim.engines.analytic",
-                                "railmr_mj.model.track", "controllers.registry"])
+    ctx.set_forkserver_preload(["railmr_mj.apps.sweep"])
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     try:
         futures = {pool.submit(execute_case, c.to_dict()): c for c in pending}
@@ -321,10 +294,10 @@ def _run_pool(pending: list[Case], workers: int, on_done, on_lost) -> None:
 
 
 def _run_dask(pending: list[Case], address: str, on_done, on_lost) -> None:
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:  # pragma: no cover - dask[distributed] is a dependency
-        raise SweepError("the Dask backend needs dask[distributed] (pip install 'dask[distributed]')") from None
+    # Imported here, not at the top: distributed costs ~1 s of start-up that every other
+    # command (and every pool worker) would pay; it imports nothing of railmr.
+    from distributed import Client, LocalCluster, as_completed
+
     cluster = None
     if address == "local":
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -376,10 +349,6 @@ def run_sweep(
     retry_failed : bool
         Run again the cases that have only an ``error.json`` (default); False skips them too.
     """
-    from tqdm import tqdm
-
-    from railmr_mj.apps.manifest import manifest
-    from railmr_mj.model.params import load_params
 
     start = time.perf_counter()
     out = Path(out)

@@ -17,11 +17,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+from controllers.registry import MODES
+from railmr_mj.analysis.calibration import paper_level
 from railmr_mj.model.analytic import WHEELSET_INPUTS
+from railmr_mj.model.params import ParamsError, load_params
+from railmr_mj.model.track import SPECTRA
+from railmr_mj.sim.engines import ENGINES
+from railmr_mj.sim.runspec import RunSpec
 
 __all__ = ["SweepError", "SweepSpec", "Case", "SPEC_KEYS", "ENGINES", "valid_modes"]
 
-ENGINES = ("analytic", "mujoco")
 
 
 class SweepError(ValueError):
@@ -29,15 +34,11 @@ class SweepError(ValueError):
 
 
 def valid_modes() -> tuple[str, ...]:
-    """passive, passive-off, passive-on and every named controller of the registry."""
-    from controllers.registry import CONTROLLERS
-
-    return ("passive", "passive-off", "passive-on") + tuple(CONTROLLERS)
+    """Every registered mode (``controllers.registry.MODES``)."""
+    return tuple(MODES)
 
 
 def _valid_tracks() -> tuple[str, ...]:
-    from railmr_mj.model.track import SPECTRA
-
     return tuple(SPECTRA) + ("periodic",)
 
 
@@ -75,11 +76,15 @@ class Case:
     sensor_noise: float
     params_sha256: str
     track_sha256: str | None = None
+    device: str | None = None
 
     def key(self) -> dict[str, Any]:
-        """What the id hashes: values, not file locations."""
+        """What the id hashes: values, not file locations (no device: the mode's default, so
+        ids of earlier sweeps stay)."""
         d = dataclasses.asdict(self)
         d.pop("params")
+        if d["device"] is None:
+            d.pop("device")
         if self.track_sha256 is not None:  # a CSV track is identified by its content
             d["track"] = Path(self.track).name
         return d
@@ -98,18 +103,16 @@ class Case:
             "wheelset_input": self.wheelset_input, "sensor_noise": self.sensor_noise,
         }
 
+    def runspec(self) -> RunSpec:
+        """The run this case is (the same RunSpec ``railmr run`` builds from its replay)."""
+        return RunSpec(mode=self.mode, track=self.track, level=self.level, speed_kmh=self.speed_kmh,
+                       seed=self.seed, duration=self.duration, engine=self.engine, dt=self.dt,
+                       settle=self.settle, params=self.params, wheelset_input=self.wheelset_input,
+                       sensor_noise=self.sensor_noise, device=self.device)
+
     def command(self) -> list[str]:
         """The ``railmr run`` argv that replays this case exactly (every flag explicit)."""
-        cmd = ["railmr", "run", "--mode", self.mode, "--track", self.track,
-               "--level", repr(self.level)]
-        if self.speed_kmh is not None:
-            cmd += ["--speed", repr(self.speed_kmh)]
-        cmd += ["--duration", repr(self.duration), "--seed", str(self.seed),
-                "--engine", self.engine, "--dt", repr(self.dt), "--settle", repr(self.settle),
-                "--wheelset-input", self.wheelset_input, "--sensor-noise", repr(self.sensor_noise)]
-        if self.params is not None:
-            cmd += ["--params", self.params]
-        return cmd
+        return self.runspec().command()
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -278,9 +281,6 @@ class SweepSpec:
     # -- the grid ----------------------------------------------------------------------------
     def cases(self) -> list[Case]:
         """The grid: product(speeds, tracks, levels, modes, seeds), duplicates removed."""
-        from railmr_mj.analysis.calibration import paper_level
-        from railmr_mj.model.params import ParamsError, load_params
-        from railmr_mj.model.track import SPECTRA
 
         try:
             digest = load_params(self.params).digest()

@@ -43,7 +43,8 @@ from railmr_mj.reproduction import figures as fg
 from railmr_mj.reproduction import investigation as inv
 from railmr_mj.reproduction.damper_demo import figure4_demo
 from railmr_mj.reproduction.paper_table3 import TARGET_VERTICAL
-from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 __all__ = ["reproduce", "Settings", "QUICK", "FULL", "ROWS", "BEST_ROW", "TARGET_VERTICAL",
            "make_row_controller"]

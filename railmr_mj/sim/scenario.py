@@ -18,21 +18,23 @@ import numpy as np
 
 from controllers.base import Controller
 from controllers.passive import ConstantVoltage
+from railmr_mj.analysis.metrics import evaluate
 from railmr_mj.model.analytic import check_wheelset_input
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import RailProfile
+from railmr_mj.sim.devices import DEVICES, Device, DeviceError, make_device
+from railmr_mj.vocabulary import STATE_NAMES, TABLE3_KEYS
 
-__all__ = ["MODES", "Scenario", "Result", "SimulationDiverged", "state_ok", "POSITION_LIMIT", "RATE_LIMIT", "simulate", "progress_bar", "ControlPort", "RMS_KEYS"]
+__all__ = ["MODES", "Scenario", "Result", "SimulationDiverged", "state_ok", "POSITION_LIMIT",
+           "RATE_LIMIT", "MAX_DT", "RMS_KEYS"]
 
 MODES = ("passive", "passive-off", "passive-on", "controlled")
-ENGINES = ("analytic", "mujoco")
-RMS_KEYS = ("vertical", "pitch", "roll", "fr", "fl", "rr", "rl")
+RMS_KEYS = TABLE3_KEYS
 
 
 MAX_DT = 2e-3  # s: the largest step the convergence study covers (1e-3 s: within 1 %)
 POSITION_LIMIT = 1.0  # m or rad: far beyond any suspension travel; beyond it the run diverged
 RATE_LIMIT = 50.0  # m/s or rad/s: likewise for the rates
-_STATE_NAMES = ("zc", "phic", "thetac", "zt1", "phit1", "thetat1", "zt2", "phit2", "thetat2")
 
 
 def state_ok(q: np.ndarray, qd: np.ndarray) -> bool:
@@ -49,7 +51,7 @@ class SimulationDiverged(RuntimeError):
         limits = np.r_[np.full(9, POSITION_LIMIT), np.full(9, RATE_LIMIT)]
         ratio = np.where(np.isfinite(state), np.abs(state) / limits, np.inf)
         worst = int(np.argmax(ratio))
-        name = _STATE_NAMES[worst % 9] + (" rate" if worst >= 9 else "")
+        name = STATE_NAMES[worst % 9] + (" rate" if worst >= 9 else "")
         unit = ("m" if worst % 3 == 0 else "rad") + ("/s" if worst >= 9 else "")
         bound = f"limit {limits[worst]:g} {unit}"
         super().__init__(
@@ -77,6 +79,12 @@ class Scenario:
     integrator : str
         MuJoCo engine only: "RK4" (default, chosen by the convergence study in the README),
         "Euler", "implicit" or "implicitfast".
+    device : str, optional
+        The damper device (``railmr_mj.sim.devices``): by default ``viscous`` for ``passive``
+        and ``spencer-mr`` otherwise. An ideal device (``ideal-force``, ``ideal-semiactive``)
+        takes the controller's desired force, so it needs mode ``controlled``.
+    device_options : tuple of (name, value)
+        Options of the device (e.g. ``(("c_max", 4e4),)`` N·s/m for ``ideal-semiactive``).
     """
 
     params: Params
@@ -90,6 +98,8 @@ class Scenario:
     sensor_noise: float = 0.0
     seed: int = 0
     integrator: str = "RK4"
+    device: str | None = None
+    device_options: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -110,11 +120,36 @@ class Scenario:
             raise ValueError("mode 'controlled' needs a controller")
         if self.mode != "controlled" and self.controller is not None:
             raise ValueError(f"mode {self.mode!r} takes no controller (use mode='controlled')")
+        self._check_device()
+
+    def _check_device(self) -> None:
+        name = self.device_name
+        if name not in DEVICES:
+            raise DeviceError(f"unknown device {name!r}; valid: {', '.join(DEVICES)}")
+        if (name == "viscous") != (self.mode == "passive"):
+            raise DeviceError("mode 'passive' is the viscous damper and the viscous damper takes "
+                              f"no command: device {name!r} with mode {self.mode!r} is not a run")
+        if DEVICES[name].reference and self.mode != "controlled":
+            raise DeviceError(f"device {name!r} applies a controller's desired force: it needs a "
+                              f"controller, not mode {self.mode!r}")
+
+    @property
+    def device_name(self) -> str:
+        """The damper device of the run (its default follows the mode)."""
+        if self.device is not None:
+            return self.device
+        return "viscous" if self.mode == "passive" else "spencer-mr"
+
+    def make_device(self) -> Device:
+        """A fresh device for one run (it holds the dampers' state)."""
+        return make_device(self.device_name, self.params, self.dt, self.damper_substep,
+                           dict(self.device_options))
 
     @property
     def config(self) -> str:
-        """Matrix configuration: ``passive`` (viscous csz) or ``mr`` (csz = 0)."""
-        return "passive" if self.mode == "passive" else "mr"
+        """Matrix configuration: ``passive`` (viscous csz in C) or ``mr`` (csz = 0, the device's
+        forces are the input u)."""
+        return "passive" if self.device_name == "viscous" else "mr"
 
     @property
     def n_steps(self) -> int:
@@ -182,86 +217,14 @@ class Result:
 
     def rms(self, t_start: float = 0.0) -> dict[str, float]:
         """RMS car-body accelerations (vertical m/s², pitch and roll rad/s²) and passenger
-        points (m/s²), plus damper force (N) and deflection (m) RMS, from t_start (s)."""
-        w = self.window(t_start)
-        rms = lambda a: float(np.sqrt(np.mean(np.square(a[w]))))  # noqa: E731
-        out = {
-            "vertical": rms(self.qdd[:, 0]),
-            "pitch": rms(self.qdd[:, 1]),
-            "roll": rms(self.qdd[:, 2]),
-        }
-        for i, key in enumerate(("fr", "fl", "rr", "rl")):
-            out[key] = rms(self.passenger[:, i])
-        out["damper_force"] = rms(self.force)
-        out["damper_deflection"] = rms(self.deflection)
-        return out
+        points (m/s²), plus damper force (N) and deflection (m) RMS, from t_start (s): the
+        registered metrics of group ``rms`` (``railmr_mj.analysis.metrics``)."""
+        return evaluate(self, t_start, group="rms")
+
+    def metrics(self, t_start: float = 0.0) -> dict[str, float]:
+        """Every registered metric from t_start (s), in its unit (``metric_units()``)."""
+        return evaluate(self, t_start)
 
     def damper_power(self) -> np.ndarray:
         """Power (W) the dampers deliver to the vehicle, (T, 4): u·δ̇ (negative = dissipating)."""
         return self.force * self.deflection_rate
-
-
-class ControlPort:
-    """The controller block as both engines step it: rate, sensor noise, saturation, records.
-
-    ``every`` is the number of engine steps per control step (a fixed-voltage mode or no
-    controller uses long segments). ``voltage_command`` and ``force_desired`` are (T+1, 4).
-    """
-
-    def __init__(self, sc: Scenario, idle_every: int) -> None:
-        self.controller = sc.make_controller()
-        self.every = sc.control_every(self.controller) if self.controller is not None else idle_every
-        if self.controller is not None:
-            self.controller.reset()
-        self._rng = np.random.default_rng(sc.seed)
-        self._noise = sc.sensor_noise
-        self._vmax = sc.params.damper_controller.vmax
-        self.v = np.zeros(4)
-        T = sc.n_steps
-        self.voltage_command = np.zeros((T + 1, 4))
-        self.force_desired = np.full((T + 1, 4), np.nan)
-
-    def due(self, k: int) -> bool:
-        return self.controller is not None and k % self.every == 0
-
-    def update(self, k: int, t: float, accelerations: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        """Call the controller at step k with the true accelerations (noise added here)."""
-        meas = accelerations
-        if self._noise > 0:
-            meas = meas + self._rng.normal(0.0, self._noise, 9)
-        cmd = np.asarray(self.controller.step(t, meas, forces.copy()), dtype=float)
-        if cmd.shape != (4,) or not np.all(np.isfinite(cmd)):
-            raise ValueError(f"controller returned {cmd!r} at t = {t:.6g} s; need 4 finite voltages")
-        self.v = np.clip(cmd, 0.0, self._vmax)  # the amplifier saturates
-        end = k + self.every
-        fd = self.controller.desired_force
-        if fd is not None:
-            self.force_desired[k:end] = fd
-        self.voltage_command[k:end] = self.v
-        return self.v
-
-    def finish(self) -> None:
-        self.voltage_command[-1] = self.v
-        self.force_desired[-1] = self.force_desired[-2]
-
-
-def progress_bar(sc: Scenario, engine: str, enabled: bool):
-    """A bar counting simulated seconds (tqdm, on stderr); a no-op when disabled."""
-    import sys
-
-    from tqdm import tqdm
-
-    what = type(sc.controller).__name__ if sc.controller is not None else sc.mode
-    return tqdm(total=round(sc.duration, 6), desc=f"{engine} {what}", unit="sim s",
-                disable=not enabled or not sys.stderr.isatty(), leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]")
-
-
-def simulate(scenario: Scenario, engine: str = "analytic", progress: bool = False) -> Result:
-    """Run a scenario on the chosen engine ("analytic" or "mujoco")."""
-    if engine == "analytic":
-        from railmr_mj.sim.engines.analytic import run
-    elif engine == "mujoco":
-        from railmr_mj.sim.engines.mujoco import run  # type: ignore[no-redef]
-    else:
-        raise ValueError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}")
-    return run(scenario, progress=progress)

@@ -1,4 +1,4 @@
-"""Analytic engine: steps the state-space plant of ``analytic.py`` with the MR dampers.
+"""Analytic engine: steps the state-space plant of ``model/analytic.py`` with the damper device.
 
 The linear plant is advanced exactly over each step for a held damper force (zero-order hold)
 and a track input that varies linearly inside the step (first-order hold), by one matrix
@@ -15,17 +15,11 @@ import scipy.linalg
 from numba import njit
 
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space, static_equilibrium
-from railmr_mj.model.mr_damper import pack_params, rest_force, spencer_advance, spencer_force, substep_count
 from railmr_mj.model.track import wheelset_inputs
-from railmr_mj.sim.scenario import (
-    POSITION_LIMIT,
-    RATE_LIMIT,
-    ControlPort,
-    Result,
-    Scenario,
-    SimulationDiverged,
-    progress_bar,
-)
+from railmr_mj.sim.control_port import ControlPort, progress_bar
+from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, kernel_advance, kernel_force
+from railmr_mj.sim.engine_registry import register_engine
+from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
 __all__ = ["run", "discretize_foh"]
 
@@ -50,7 +44,7 @@ def discretize_foh(A: np.ndarray, Bu: np.ndarray, Bw: np.ndarray, dt: float):
 
 
 @njit(cache=True)
-def _segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, mr, y, z, uf, pk, v, dt, nsub, f_rest,
+def _segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, cmd, dt, nsub, f_rest,
              qlim, vlim):
     """Advance steps k0 → k1 in place; return the first bad step index, or −1."""
     for k in range(k0, k1):
@@ -61,27 +55,22 @@ def _segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, mr, y, z, uf, pk, v, dt,
                 X[k + 1] = xn
                 return k + 1
         X[k + 1] = xn
-        if mr:
-            q0 = x[:9].copy()
-            qd0 = x[9:].copy()
+        if kind != KERNEL_NONE and kind != KERNEL_PYTHON:
             q1 = xn[:9].copy()
             qd1 = xn[9:].copy()
-            spencer_advance(y, z, uf, pk, S @ q0, S @ qd0, S @ q1, S @ qd1, v, dt, nsub)
-            f = spencer_force(y, z, uf, pk, S @ q1, S @ qd1)
-            for i in range(4):
-                # The damper resists with f; on the car body it acts as −f (preload removed).
-                U[k + 1, i] = -(f[i] - f_rest)
-                Uf[k + 1, i] = uf[i]
+            kernel_advance(kind, st, pk, S @ x[:9].copy(), S @ x[9:].copy(), S @ q1, S @ qd1,
+                           cmd, dt, nsub)
+            kernel_force(kind, st, pk, S @ q1, S @ qd1, cmd, f_rest, U[k + 1], Uf[k + 1])
     return -1
 
 
+@register_engine("analytic", "exact FOH state-space stepping of docs/model.md §1.6 (compiled)")
 def run(sc: Scenario, progress: bool = False) -> Result:
     """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.sim.scenario.Result`."""
     start = time.perf_counter()
     p = sc.params
     mat = build_matrices(p, sc.config, sc.wheelset_input)
     ss = state_space(mat)
-    P = passenger_matrix(p)
     S = np.ascontiguousarray(mat.damper_jacobian)
     T, dt = sc.n_steps, sc.dt
     t = np.arange(T + 1) * dt
@@ -94,45 +83,48 @@ def run(sc: Scenario, progress: bool = False) -> Result:
     X[0, :9] = static_equilibrium(mat, w1[0])
     U = np.zeros((T + 1, 4))
     Uf = np.zeros((T + 1, 4))
-    mr = sc.config == "mr"
-    pk = pack_params(p.mr_damper)
-    f_rest = rest_force(p.mr_damper)
-    y = S @ X[0, :9]
-    z = np.zeros(4)
-    uf = np.zeros(4)
-    nsub = substep_count(dt, sc.damper_substep)
-    if mr:
-        U[0] = -(spencer_force(y, z, uf, pk, S @ X[0, :9], S @ X[0, 9:]) - f_rest)
+    dev = sc.make_device()
+    dev.start(S @ X[0, :9], S @ X[0, 9:])
+    port = ControlPort(sc, dev, idle_every=2000)
+    kernel_force(dev.kernel, dev.state, dev.params, S @ X[0, :9], S @ X[0, 9:], port.command,
+                 dev.f_rest, U[0], Uf[0])
+    _loop(sc, ss, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, port, progress)
+    port.finish()
 
-    port = ControlPort(sc, idle_every=2000)
+    q, qd = X[:, :9], X[:, 9:]
+    qdd = X @ ss.Co.T + U @ ss.D.T + W @ ss.H.T
+    viscous = dev.reported_force(qd @ S.T)
+    return Result(
+        t=t, q=q, qd=qd, qdd=qdd, passenger=qdd @ passenger_matrix(p).T,
+        deflection=q @ S.T, deflection_rate=qd @ S.T,
+        force=U if viscous is None else viscous, force_desired=port.force_desired,
+        voltage_command=port.voltage_command, voltage=Uf, rails=w1,
+        engine="analytic", mode=sc.mode, dt=dt, wall_time=time.perf_counter() - start,
+        meta={"n_steps": T, "damper_substeps": dev.nsub, "wheelset_input": sc.wheelset_input,
+              "profile": sc.profile.description, "device": dev.name},
+    )
+
+
+def _loop(sc, ss, S, t, X, U, Uf, W, disc, dev, port, progress) -> None:
+    """Control steps between compiled segments (one engine step each for a Python device)."""
+    Phi, Gu, Gw0, Gw1 = disc
+    T, dt = sc.n_steps, sc.dt
+    python_device = dev.kernel == KERNEL_PYTHON
+    every = 1 if python_device else port.every
     bar = progress_bar(sc, "analytic", progress)
-    for k0 in range(0, T, port.every):
-        k1 = min(k0 + port.every, T)
+    for k0 in range(0, T, every):
+        k1 = min(k0 + every, T)
         bar.update((k1 - k0) * dt)
         if port.due(k0):
-            port.update(k0, float(t[k0]), ss.Co @ X[k0] + ss.D @ U[k0] + ss.H @ W[k0], U[k0])
-        v = port.v
-        bad = _segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, mr, y, z, uf, pk, v, dt, nsub,
-                       f_rest, POSITION_LIMIT, RATE_LIMIT)
+            port.update(k0, float(t[k0]), ss.Co @ X[k0] + ss.D @ U[k0] + ss.H @ W[k0], U[k0], X[k0])
+        bad = _segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, dev.kernel, dev.state,
+                       dev.params, port.command, dt, dev.nsub, dev.f_rest, POSITION_LIMIT, RATE_LIMIT)
         if bad >= 0:
             bar.close()
             # The plant update is exact: a smaller dt will not help; the input or the
             # parameters drive the vehicle beyond any physical motion.
             raise SimulationDiverged(float(t[bad]), X[bad].copy(), "check the track level and parameters")
+        if python_device:
+            x0, x1 = X[k0], X[k1]
+            U[k1] = dev.advance(S @ x0[:9], S @ x0[9:], S @ x1[:9], S @ x1[9:], port.command, dt)
     bar.close()
-    port.finish()
-    if not mr:
-        Uf[:] = 0.0
-
-    q, qd = X[:, :9], X[:, 9:]
-    qdd = X @ ss.Co.T + U @ ss.D.T + W @ ss.H.T
-    if not mr:  # report the viscous secondary dampers' force (it is in C, not in u)
-        U = -p.vehicle.csz * (qd @ S.T)
-    return Result(
-        t=t, q=q, qd=qd, qdd=qdd, passenger=qdd @ P.T,
-        deflection=q @ S.T, deflection_rate=qd @ S.T,
-        force=U, force_desired=port.force_desired, voltage_command=port.voltage_command, voltage=Uf, rails=w1,
-        engine="analytic", mode=sc.mode, dt=dt, wall_time=time.perf_counter() - start,
-        meta={"n_steps": T, "damper_substeps": nsub, "wheelset_input": sc.wheelset_input,
-              "profile": sc.profile.description},
-    )

@@ -1,0 +1,93 @@
+"""The ``railmr run`` flags, in one place: the CLI's ``run`` and the sweep's replay parse them.
+
+:func:`runspec_from_args` turns them into a :class:`~railmr_mj.sim.runspec.RunSpec`;
+:func:`parse_run_command` reads a ``railmr run …`` argv (a manifest's replay command).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Sequence
+
+from controllers.registry import MODES
+from railmr_mj.model.analytic import WHEELSET_INPUTS
+from railmr_mj.sim.devices import DEVICES
+from railmr_mj.sim.engines import ENGINES
+from railmr_mj.sim.runspec import TRACK_CHOICES, RunSpec
+
+__all__ = ["add_common", "add_run_arguments", "runspec_from_args", "parse_run_command",
+           "mode_help", "CommandError"]
+
+
+class CommandError(ValueError):
+    """Not a valid ``railmr run`` command line (one-line message)."""
+
+
+def mode_help() -> str:
+    """``--mode`` help: every registered mode with its description."""
+    return "; ".join(f"{n}: {e.description}" + (" [bound]" if e.reference else "")
+                     for n, e in MODES.items())
+
+
+def add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params", metavar="FILE", help="TOML file overriding any parameters")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--wheelset-input", choices=WHEELSET_INPUTS, default="paper",
+                   help="wheelset input reading (docs/model.md §4.6; default paper)")
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """Every flag of ``railmr run``."""
+    add_common(p)
+    p.add_argument("--mode", default="passive", metavar="MODE", help=mode_help())
+    p.add_argument("--device", choices=tuple(DEVICES), default=None,
+                   help="damper device (default: the mode's); " +
+                        "; ".join(f"{n}: {e.description}" for n, e in DEVICES.items()))
+    p.add_argument("--sensor-noise", type=float, default=0.0,
+                   help="std of white noise on each measured acceleration (m/s², rad/s²)")
+    p.add_argument("--track", default="fra6", help=" | ".join(TRACK_CHOICES))
+    p.add_argument("--level", type=float, default=None,
+                   help="amplitude factor of a random track (default: the paper level of the "
+                        "spectrum, at which the paper vehicle's Passive vertical RMS is 6.9e-3 m/s²)")
+    p.add_argument("--speed", type=float, default=None, help="km/h (default: the parameters' V)")
+    p.add_argument("--duration", type=float, default=10.0, help="s")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--dt", type=float, default=5e-4, help="engine step, s")
+    p.add_argument("--settle", type=float, default=1.0, help="s discarded before the metrics")
+    p.add_argument("--engine", choices=tuple(ENGINES), default="analytic",
+                   help="; ".join(f"{n}: {e.description}" for n, e in ENGINES.items()))
+    p.add_argument("--out", metavar="DIR", help="write timeseries.npz and summary.json here")
+    p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run")
+    p.add_argument("--rerun-exaggeration", type=float, default=200.0,
+                   help="factor on the motions in the recording's 3D scene (default 200)")
+    p.add_argument("--rerun-fps", type=float, default=50.0,
+                   help="rate of the recording's 3D scene, Hz (time series stay at full rate)")
+
+
+def runspec_from_args(args: argparse.Namespace) -> RunSpec:
+    """The RunSpec of parsed ``railmr run`` flags."""
+    return RunSpec(mode=args.mode, track=args.track, level=args.level, speed_kmh=args.speed,
+                   seed=args.seed, duration=args.duration, engine=args.engine, dt=args.dt,
+                   settle=args.settle, params=args.params, wheelset_input=args.wheelset_input,
+                   sensor_noise=args.sensor_noise, device=args.device)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        raise CommandError(message)
+
+
+_RUN_PARSER = _Parser(prog="railmr run", add_help=False)
+add_run_arguments(_RUN_PARSER)
+
+
+def parse_run_command(command: Sequence[str]) -> tuple[RunSpec, argparse.Namespace]:
+    """Parse a ``railmr run …`` argv (``railmr`` and ``run`` may lead) into a RunSpec."""
+    argv = list(command)
+    if argv and Path(argv[0]).name == "railmr":
+        argv = argv[1:]
+    if not argv or argv[0] != "run":
+        raise CommandError(f"replay takes a 'railmr run' command, got {' '.join(argv)!r}")
+    args = _RUN_PARSER.parse_args(argv[1:])
+    return runspec_from_args(args), args

@@ -1,0 +1,83 @@
+"""The controller block as both engines step it: rate, sensor noise, saturation, records.
+
+Drake-style: the controller's input ports are the nine measured accelerations (m/s², rad/s²;
+noise added here when asked) and the four measured damper forces (N); a reference controller
+(``reads_true_state = True``, a bound) also gets the true state x = [q; q̇]. Its output goes to
+the damper device: a voltage (V), saturated by the device's amplifier, or, for a force device,
+the controller's desired force (N).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from tqdm import tqdm
+
+from railmr_mj.sim.devices import Device, DeviceError
+from railmr_mj.sim.scenario import Scenario
+
+__all__ = ["ControlPort", "progress_bar"]
+
+
+class ControlPort:
+    """``every`` is the number of engine steps per control step (a fixed-voltage mode or no
+    controller uses long segments). ``voltage_command`` and ``force_desired`` are (T+1, 4);
+    ``command`` is what the device takes now (V or N)."""
+
+    def __init__(self, sc: Scenario, device: Device, idle_every: int) -> None:
+        self.controller = sc.make_controller()
+        self.every = sc.control_every(self.controller) if self.controller is not None else idle_every
+        if self.controller is not None:
+            self.controller.reset()
+        self._device = device
+        self._rng = np.random.default_rng(sc.seed)
+        self._noise = sc.sensor_noise
+        self._true_state = bool(getattr(self.controller, "reads_true_state", False))
+        self.v = np.zeros(4)
+        self.command = np.zeros(4)
+        T = sc.n_steps
+        self.voltage_command = np.zeros((T + 1, 4))
+        self.force_desired = np.full((T + 1, 4), np.nan)
+
+    def due(self, k: int) -> bool:
+        return self.controller is not None and k % self.every == 0
+
+    def update(self, k: int, t: float, accelerations: np.ndarray, forces: np.ndarray,
+               state: np.ndarray | None = None) -> np.ndarray:
+        """Call the controller at step k with the true accelerations (noise added here) and
+        return the device's command."""
+        meas = accelerations
+        if self._noise > 0:
+            meas = meas + self._rng.normal(0.0, self._noise, 9)
+        if self._true_state:
+            self.controller.observe_state(t, state)
+        cmd = np.asarray(self.controller.step(t, meas, forces.copy()), dtype=float)
+        if cmd.shape != (4,) or not np.all(np.isfinite(cmd)):
+            raise ValueError(f"controller returned {cmd!r} at t = {t:.6g} s; need 4 finite voltages")
+        end = k + self.every
+        fd = self.controller.desired_force
+        if fd is not None:
+            self.force_desired[k:end] = fd
+        if self._device.command == "force":
+            if fd is None:
+                raise DeviceError(f"device {self._device.name!r} applies a desired force; "
+                                  f"{type(self.controller).__name__} gives voltages only")
+            self.command = self._device.saturate(np.asarray(fd, dtype=float))
+        else:
+            self.v = self._device.saturate(cmd)
+            self.command = self.v
+            self.voltage_command[k:end] = self.v
+        return self.command
+
+    def finish(self) -> None:
+        self.voltage_command[-1] = self.v
+        self.force_desired[-1] = self.force_desired[-2]
+
+
+def progress_bar(sc: Scenario, engine: str, enabled: bool) -> tqdm:
+    """A bar counting simulated seconds (tqdm, on stderr); a no-op when disabled."""
+    what = type(sc.controller).__name__ if sc.controller is not None else sc.mode
+    return tqdm(total=round(sc.duration, 6), desc=f"{engine} {what}", unit="sim s",
+                disable=not enabled or not sys.stderr.isatty(), leave=False,
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]")

@@ -1,0 +1,149 @@
+"""A run as a library object: what to simulate, in SI units and names, with its replay command.
+
+:class:`RunSpec` is the one definition of a run for ``railmr run``, ``railmr sweep``, replay and
+the Python API (``railmr_mj.simulate(RunSpec(...))``). It loads the parameters, builds the
+track, the controller and the :class:`~railmr_mj.sim.scenario.Scenario`, and writes the
+``railmr run`` command line that replays it exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from controllers.registry import MODES, make_controller
+from railmr_mj.analysis.calibration import paper_level
+from railmr_mj.model import track
+from railmr_mj.model.params import Params, load_params
+from railmr_mj.model.track import RailProfile
+from railmr_mj.sim.scenario import Scenario
+
+__all__ = ["RunSpec", "TRACK_CHOICES"]
+
+TRACK_CHOICES = tuple(track.SPECTRA) + ("periodic", "FILE.csv")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run.
+
+    Attributes
+    ----------
+    mode : str
+        A registered mode (``controllers.registry.MODES``): passive, passive-off, passive-on or
+        a controller name.
+    track : str
+        ``fra1``…``fra6``, ``erri-low``, ``erri-high``, ``periodic`` or a CSV file path.
+    level : float, optional
+        Amplitude factor of a random track; None = the spectrum's paper level
+        (``railmr_mj.analysis.calibration.paper_level``).
+    speed_kmh : float, optional
+        Running speed (km/h); None = the parameters' V.
+    seed : int
+        Seed of the random track and of the sensor noise.
+    duration, dt, settle : float
+        Run length, engine step and the time discarded before metrics (s).
+    engine : str
+        A registered engine (``railmr_mj.sim.engines.ENGINES``).
+    params : str, optional
+        TOML file overriding any parameters.
+    wheelset_input : {"paper", "rigid"}
+        Reading of the wheelset input (docs/model.md §4.6).
+    sensor_noise : float
+        Standard deviation of the noise on each measured acceleration (m/s², rad/s²).
+    device : str, optional
+        Damper device (``railmr_mj.sim.devices.DEVICES``); None = the mode's device.
+    """
+
+    mode: str = "passive"
+    track: str = "fra6"
+    level: float | None = None
+    speed_kmh: float | None = None
+    seed: int = 1
+    duration: float = 10.0
+    engine: str = "analytic"
+    dt: float = 5e-4
+    settle: float = 1.0
+    params: str | None = None
+    wheelset_input: str = "paper"
+    sensor_noise: float = 0.0
+    device: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"unknown --mode {self.mode!r}; valid: {', '.join(MODES)}")
+        if not self.duration > 0:
+            raise ValueError(f"--duration must be > 0 s, got {self.duration}")
+        if self.speed_kmh is not None and not self.speed_kmh > 0:
+            raise ValueError(f"--speed must be > 0 km/h, got {self.speed_kmh}")
+        if self.is_random and not self.track.lower().endswith(".csv") and self.track not in track.SPECTRA:
+            raise ValueError(f"unknown --track {self.track!r}; valid: {', '.join(TRACK_CHOICES)}")
+
+    @property
+    def is_random(self) -> bool:
+        return self.track != "periodic" and not self.track.lower().endswith(".csv")
+
+    @property
+    def t_start(self) -> float:
+        """Start of the metrics window (s): ``settle``, at most half the run."""
+        return min(self.settle, 0.5 * self.duration)
+
+    def resolved_level(self) -> float | None:
+        """The random-track level used (the paper level when ``level`` is None)."""
+        if not self.is_random:
+            return self.level
+        level = paper_level(self.track) if self.level is None else self.level
+        if not (math.isfinite(level) and level >= 0):
+            raise ValueError(f"--level must be a finite number >= 0, got {level}")
+        return level
+
+    def load_params(self) -> Params:
+        """The parameters of the run (file overrides, then the speed)."""
+        params = load_params(self.params)
+        if self.speed_kmh is not None:
+            params = params.replace("vehicle", V=self.speed_kmh / 3.6)
+        return params
+
+    def profile(self, params: Params) -> RailProfile:
+        if self.track == "periodic":
+            return track.periodic_profile(params.periodic_track)
+        if self.track.lower().endswith(".csv"):
+            return track.csv_profile(Path(self.track), vehicle=params.vehicle)
+        return track.random_track_for_run(self.track, self.duration, params.vehicle, seed=self.seed,
+                                          level=self.resolved_level())
+
+    def scenario(self, params: Params | None = None) -> Scenario:
+        """The engine-level Scenario (parameters loaded unless given)."""
+        params = self.load_params() if params is None else params
+        entry = MODES[self.mode]
+        controller = None
+        if entry.factory is not None:
+            controller = make_controller(self.mode, params, wheelset_input=self.wheelset_input)
+        return Scenario(params=params, profile=self.profile(params), duration=self.duration,
+                        mode=entry.scenario_mode, controller=controller, dt=self.dt,
+                        wheelset_input=self.wheelset_input, seed=self.seed,
+                        sensor_noise=self.sensor_noise,
+                        device=self.device if self.device is not None else entry.device)
+
+    def command(self) -> list[str]:
+        """The ``railmr run`` argv that replays this run exactly (every flag explicit)."""
+        level = self.resolved_level()
+        cmd = ["railmr", "run", "--mode", self.mode, "--track", self.track]
+        if level is not None:
+            cmd += ["--level", repr(level)]
+        if self.speed_kmh is not None:
+            cmd += ["--speed", repr(self.speed_kmh)]
+        cmd += ["--duration", repr(self.duration), "--seed", str(self.seed),
+                "--engine", self.engine, "--dt", repr(self.dt), "--settle", repr(self.settle),
+                "--wheelset-input", self.wheelset_input, "--sensor-noise", repr(self.sensor_noise)]
+        if self.device is not None:
+            cmd += ["--device", self.device]
+        if self.params is not None:
+            cmd += ["--params", self.params]
+        return cmd
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
