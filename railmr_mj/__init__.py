@@ -1,2 +1,48 @@
-"""railmr: railway vehicle with semiactive MR dampers (Liao & Wang 2003)."""
+"""railmr: railway vehicle with semiactive MR dampers (Liao & Wang 2003).
+
+The Python API a notebook reaches for first::
+
+    import railmr_mj as rm
+    res = rm.simulate(rm.RunSpec(mode="semiactive", track="fra6", duration=10.0))
+    res.metrics(t_start=1.0)          # every registered metric, SI units (rm.metric_units())
+
+``simulate`` takes a :class:`RunSpec` (or an engine-level ``Scenario``) and returns a
+``Result`` (time series, SI). The names below are loaded on first use (PEP 562), so importing a
+submodule such as ``railmr_mj.model.params`` does not import the whole simulation stack.
+"""
+
+from __future__ import annotations
+
+import importlib
+
 __version__ = "0.1.0"
+
+_API = {
+    "RunSpec": "railmr_mj.sim.runspec",
+    "Scenario": "railmr_mj.sim.scenario",
+    "Result": "railmr_mj.sim.scenario",
+    "SimulationDiverged": "railmr_mj.sim.scenario",
+    "METRICS": "railmr_mj.analysis.metrics",
+    "register_metric": "railmr_mj.analysis.metrics",
+    "metric_units": "railmr_mj.analysis.metrics",
+    "DEVICES": "railmr_mj.sim.devices",
+    "ENGINES": "railmr_mj.sim.engines",
+    "load_params": "railmr_mj.model.params",
+}
+__all__ = ["simulate", *_API]
+
+
+def simulate(run, engine: str | None = None, progress: bool = False):
+    """Simulate a :class:`RunSpec` (on its engine) or a ``Scenario`` (on ``engine``, default
+    analytic) and return the ``Result``."""
+    runspec = importlib.import_module("railmr_mj.sim.runspec")
+    sim = importlib.import_module("railmr_mj.sim.simulate")
+    if isinstance(run, runspec.RunSpec):
+        return sim.simulate(run.scenario(), engine=engine or run.engine, progress=progress)
+    return sim.simulate(run, engine=engine or "analytic", progress=progress)
+
+
+def __getattr__(name: str):
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'railmr_mj' has no attribute {name!r}")

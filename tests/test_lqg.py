@@ -30,7 +30,8 @@ from controllers.lqg import (
 from railmr_mj.model.analytic import build_matrices, state_space
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
-from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 DT = 1e-3
 

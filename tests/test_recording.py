@@ -21,7 +21,8 @@ from railmr_mj.apps.recording import (  # noqa: E402
     time_series_entities,
 )
 from railmr_mj.model.params import default_params  # noqa: E402
-from railmr_mj.sim.scenario import Scenario, simulate  # noqa: E402
+from railmr_mj.sim.scenario import Scenario# noqa: E402
+from railmr_mj.sim.simulate import simulate
 
 DURATION = 1.0
 

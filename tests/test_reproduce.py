@@ -16,7 +16,8 @@ from railmr_mj.analysis import metrics as mt
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
 from railmr_mj.reproduction.reproduce import ROWS, TARGET_VERTICAL, Settings, reproduce
-from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 TINY = Settings(seeds=(1,), duration=3.0, periodic_duration=2.0, sweep_levels=(1.0,),
                 sweep_duration=3.0)

@@ -6,7 +6,8 @@ import pytest
 from railmr_mj.model import analytic as an
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import periodic_profile, random_track_for_run, spectrum_psd, wheelset_inputs
-from railmr_mj.sim.scenario import Scenario, SimulationDiverged, simulate
+from railmr_mj.sim.scenario import Scenario, SimulationDiverged
+from railmr_mj.sim.simulate import simulate
 
 
 @pytest.fixture(scope="module")

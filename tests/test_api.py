@@ -1,0 +1,39 @@
+"""The Python API: the README's example runs, and a RunSpec replays through the CLI exactly."""
+
+from __future__ import annotations
+
+import json
+import runpy
+from pathlib import Path
+
+import pytest
+
+import railmr_mj as rm
+from railmr_mj.apps import cli
+from railmr_mj.apps.run_args import parse_run_command
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "notebook_api.py"
+
+
+def test_example_runs(capsys):
+    runpy.run_path(str(EXAMPLE), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "vertical" in out and "replay: railmr run --mode semiactive-comfort" in out
+
+
+def test_runspec_replays_bit_for_bit(capsys):
+    spec = rm.RunSpec(mode="semiactive", track="periodic", duration=1.5, seed=4, settle=0.5)
+    res = rm.simulate(spec)
+    again, _ = parse_run_command(spec.command())
+    assert again == rm.RunSpec(**{**spec.to_dict(), "level": None})  # periodic: no level
+    assert cli.main(spec.command()[1:] + ["--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rms"] == res.rms(spec.t_start)
+
+
+def test_runspec_rejects_bad_input():
+    with pytest.raises(ValueError, match="unknown --mode"):
+        rm.RunSpec(mode="magic")
+    with pytest.raises(ValueError, match="--duration"):
+        rm.RunSpec(duration=0.0)
+    with pytest.raises(ValueError, match="unknown --track"):
+        rm.RunSpec(track="fra9")
