@@ -12,7 +12,8 @@ import time
 
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
-from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 
 def measure(engine: str, mode: str, duration: float, repeats: int, dt: float) -> list[float]:

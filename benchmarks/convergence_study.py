@@ -14,7 +14,8 @@ import numpy as np
 
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
-from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 DTS = (1e-3, 5e-4, 2.5e-4, 1e-4)
 
