@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rerun")
+import pyarrow as pa  # noqa: E402
 from rerun.chunk import RrdReader  # noqa: E402
 
 from controllers.registry import make_controller  # noqa: E402
@@ -22,6 +23,7 @@ from railmr_mj.apps.recording import (  # noqa: E402
 )
 from railmr_mj.model.params import default_params  # noqa: E402
 from railmr_mj.sim.scenario import Scenario, simulate  # noqa: E402
+from railmr_mj.vocabulary import DAMPERS  # noqa: E402
 
 DURATION = 1.0
 
@@ -82,6 +84,63 @@ def test_recording_has_every_entity_and_full_rate_series(passive_on):
         assert static[f"/{ent}"] >= 1, ent
 
 
+def test_recording_holds_exactly_the_listed_entities(passive_on):
+    """Nothing temporal beyond the two lists; every temporal entity has its static style, and
+    the static-only entities are the documented ones."""
+    params, _, path = passive_on
+    temporal, static, _ = _read(path)
+    listed = {f"/{e}" for e in time_series_entities() + scene_entities(params)}
+    assert set(temporal) == listed
+    static_only = {"/", "/__properties", "/description", "/car_body/passenger_points"}
+    static_only |= {f"/hysteresis/{d}/{leaf}" for d in DAMPERS for leaf in ("loop", "axes", "axes/labels")}
+    assert set(static) == listed | static_only
+
+
+def _blueprint_views(path):
+    """[(class, origin, content rules)] of every view of the file's blueprint."""
+    reader = RrdReader(path)
+    (store,) = reader.blueprints()
+    views = defaultdict(dict)
+    for chunk in reader.stream(store=store):
+        batch = chunk.to_record_batch()
+        if not chunk.entity_path.startswith("/view/"):
+            continue
+        view = views[chunk.entity_path.split("/")[2]]
+        for name in ("ViewBlueprint:class_identifier", "ViewBlueprint:space_origin", "ViewContents:query"):
+            if name in batch.schema.names:
+                view[name] = batch.column(name).to_pylist()[0]
+    return [(v["ViewBlueprint:class_identifier"][0], v["ViewBlueprint:space_origin"][0],
+             v.get("ViewContents:query", ["$origin/**"])) for v in views.values()]
+
+
+def _matches(rule: str, origin: str, entity: str) -> bool:
+    path = rule.removeprefix("+ ").replace("$origin", origin.rstrip("/"))
+    if path.endswith("/**"):
+        base = path[:-3]
+        return entity == base or entity.startswith(base + "/") or base == ""
+    return entity == path
+
+
+def test_blueprint_views_show_logged_entities(passive_on):
+    """Every view's origin and every inclusion rule of the blueprint finds a logged entity, and
+    every logged series and 3D entity is shown by some view."""
+    params, _, path = passive_on
+    temporal, static, _ = _read(path)
+    logged = set(temporal) | set(static)
+    views = _blueprint_views(path)
+    kinds = sorted(kind for kind, _, _ in views)
+    assert kinds == ["2D"] * 4 + ["3D"] + ["TextDocument"] + ["TimeSeries"] * 14
+    for kind, origin, rules in views:
+        for rule in rules:
+            assert rule.startswith(("+ ", "$origin")), rule
+            assert any(_matches(rule, origin, e) for e in logged), (kind, origin, rule)
+    shown = {e for e in logged for kind, origin, rules in views
+             if any(_matches(r, origin, e) for r in rules)}
+    for ent in time_series_entities() + scene_entities(params):
+        assert f"/{ent}" in shown, ent
+    assert "/description" in shown and "/hysteresis/tl/loop" in shown
+
+
 def test_recorded_values_are_the_results(passive_on):
     """The series hold the Result's numbers; 3D motions are exaggerated kinematics."""
     params, res, path = passive_on
@@ -93,8 +152,6 @@ def test_recorded_values_are_the_results(passive_on):
             got.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
 
     def col(ent, name):
-        import pyarrow as pa
-
         table = pa.Table.from_batches(got[ent]).sort_by(TIMELINE)
         return np.array(table.column(name).combine_chunks().flatten().to_pylist(), dtype=float)
 
@@ -111,8 +168,6 @@ def test_recorded_values_are_the_results(passive_on):
 
 
 def test_controlled_run_records_desired_force(tmp_path):
-    import pyarrow as pa
-
     params, res = _run("semiactive")
     path = record(res, params, tmp_path / "semi.rrd", fps=25.0, exaggeration=100.0, about_track=False)
     temporal, _, _ = _read(path)
@@ -137,3 +192,6 @@ def test_bad_arguments(tmp_path, passive_on):
         record(res, params, tmp_path / "x.rrd", exaggeration=0.0)
     with pytest.raises(ValueError, match="fps"):
         record(res, params, tmp_path / "x.rrd", fps=-1)
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(OSError):  # a recording under a regular file cannot be written
+        record(res, params, tmp_path / "a_file" / "x.rrd")

@@ -38,15 +38,29 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
 
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import wheelset_offsets
-from railmr_mj.sim.mujoco.builder import DAMPERS, TRUCK_BODY, WHEELSETS
+from railmr_mj.sim.mujoco.builder import TRUCK_BODY
+from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_map
 from railmr_mj.sim.scenario import Result
+from railmr_mj.vocabulary import (
+    DAMPERS,
+    PASSENGER_POINTS,
+    RAIL_INPUTS,
+    TABLE3_KEYS,
+    TABLE3_UNITS,
+    WHEELSET_NUMBERS,
+    unit_of_coordinate,
+)
 
 __all__ = [
     "record",
@@ -63,14 +77,14 @@ TIMELINE = "sim_time"
 DEFAULT_FPS = 50.0  # Hz, rate of the 3D scene (time series stay at the full engine rate)
 DEFAULT_EXAGGERATION = 200.0
 DAMPER_DRAW_OFFSET = 0.35  # m along the body x axis: the damper strut beside its spring
-PASSENGERS = ("fr", "fl", "rr", "rl")
-SIDE_TAGS = ("r", "l")
+CAR_AXES = TABLE3_KEYS[:3]  # "vertical", "pitch", "roll": car-body coordinates q[0:3]
+RAIL_TAGS = tuple(name[1:] for name in RAIL_INPUTS)  # "1r", "1l", … "4l": Result.rails columns
 
 BODY_ENTITIES = {
     "car_body": "car_body",
     TRUCK_BODY[1]: "truck/leading",
     TRUCK_BODY[2]: "truck/trailing",
-    **{f"wheelset_{j}_axle": f"wheelset/{j}" for j in WHEELSETS},
+    **{f"wheelset_{j}_axle": f"wheelset/{j}" for j in WHEELSET_NUMBERS},
 }
 
 _COLORS = {
@@ -93,6 +107,8 @@ _DAMPER_SERIES = {  # entity leaf: (legend, unit, Result attribute)
 }
 
 
+# ---- entity lists and frame selection ------------------------------------------------------
+
 def frame_indices(n_samples: int, dt: float, fps: float = DEFAULT_FPS) -> np.ndarray:
     """Rows of a Result drawn in 3D: every round(1/(fps·dt))-th sample from 0 (at least 1)."""
     if not (math.isfinite(fps) and fps > 0):
@@ -103,19 +119,17 @@ def frame_indices(n_samples: int, dt: float, fps: float = DEFAULT_FPS) -> np.nda
 
 def time_series_entities() -> list[str]:
     """Entity paths of the full-rate scalar series (one row per Result sample each)."""
-    paths = [f"acceleration/car/{k}" for k in ("vertical", "pitch", "roll")]
-    paths += [f"acceleration/passenger/{p}" for p in PASSENGERS]
-    paths += [f"displacement/car/{k}" for k in ("vertical", "pitch", "roll")]
+    paths = [f"acceleration/car/{k}" for k in CAR_AXES]
+    paths += [f"acceleration/passenger/{p}" for p in PASSENGER_POINTS]
+    paths += [f"displacement/car/{k}" for k in CAR_AXES]
     for d in DAMPERS:
         paths += [f"damper/{d}/{leaf}" for leaf in _DAMPER_SERIES]
-    paths += [f"rail_height/{j}{s}" for j in WHEELSETS for s in SIDE_TAGS]
+    paths += [f"rail_height/{tag}" for tag in RAIL_TAGS]
     return paths
 
 
 def scene_entities(params: Params | None = None) -> list[str]:
     """Entity paths with one row per 3D frame (bodies, springs, dampers, rails, markers)."""
-    from railmr_mj.sim.mujoco.model import load_model
-
     _, layout = load_model(params)
     paths = list(BODY_ENTITIES.values())
     paths += [f"spring/{name}" for name in layout.element_tendons]
@@ -125,9 +139,9 @@ def scene_entities(params: Params | None = None) -> list[str]:
     return paths
 
 
-def _tendon_sites(model, tendon: int) -> list[int]:
-    import mujoco
+# ---- geometry of the drawn motion ----------------------------------------------------------
 
+def _tendon_sites(model, tendon: int) -> list[int]:
     adr, num = int(model.tendon_adr[tendon]), int(model.tendon_num[tendon])
     sites = [int(model.wrap_objid[k]) for k in range(adr, adr + num)
              if model.wrap_type[k] == mujoco.mjtWrap.mjWRAP_SITE]
@@ -188,19 +202,20 @@ def _display(result: Result, params: Params, k: int, ex: float, plane: np.ndarra
     r0, g, h = plane[k]
     v = params.vehicle
     r0s, gs = heave_scale * r0, heave_scale * g
-    # SPEC signs: z(x) = z_c − x·φ (pitch lowers the front), z(y) = z_c − y·θ (roll raises right).
+    # docs/model.md §1.2 signs: z(x) = z_c − x·φ (pitch lowers the front),
+    # z(y) = z_c − y·θ (roll raises right).
     q_ref = np.array([r0s, -gs, -h, r0s + gs * v.l, -gs, -h, r0s - gs * v.l, -gs, -h])
     x, y = _contact_xy(params)
     rails_ref = r0 + g * x + h * y
     return q_ref + ex * (q - q_ref), rails_ref + ex * (rails - rails_ref)
 
 
-def _markdown(result: Result, params: Params, exaggeration: float, fps: float, n_frames: int,
-              scales: dict[str, tuple[float, float]], manifest: dict | None,
-              about_track: bool = True) -> str:
+# ---- the "About this recording" document ---------------------------------------------------
+
+def _markdown_run(result: Result, params: Params) -> list[str]:
     n = len(result.t)
     duration = float(result.t[-1] - result.t[0]) if n > 1 else 0.0
-    lines = [
+    return [
         f"# railmr run: {result.mode}, {result.engine} engine",
         "",
         f"- track: {result.meta.get('profile', '?')}",
@@ -209,6 +224,12 @@ def _markdown(result: Result, params: Params, exaggeration: float, fps: float, n
         f"- {n} samples, dt = {result.dt:g} s, {duration:g} s simulated; "
         f"parameters sha256 {params.digest()[:16]}…",
         "",
+    ]
+
+
+def _markdown_scene(result: Result, exaggeration: float, fps: float, n_frames: int,
+                    about_track: bool) -> list[str]:
+    return [
         "## 3D scene",
         f"- **All motions are exaggerated ×{exaggeration:g}** (body coordinates and rail "
         "heights), so millimetre motions show"
@@ -220,13 +241,18 @@ def _markdown(result: Result, params: Params, exaggeration: float, fps: float, n
         f"engine rate (1/dt = {1 / result.dt:g} Hz).",
         "- The vehicle stays at x = 0 and the track runs under it (x forward, y left, z up).",
         "- Bodies are placed by MuJoCo kinematics of the MJCF model (positions only, no "
-        "physics re-run). With the paper's wheelset input reading (SPEC §4) the axle boxes "
-        "move dp/a times the rail height, so wheels sit off the drawn rails by (dp/a − 1) times "
-        "the exaggerated rail height; with `rigid` they sit on them.",
+        "physics re-run). With the paper's wheelset input reading (docs/model.md §4.6) the axle "
+        "boxes move dp/a times the rail height, so wheels sit off the drawn rails by (dp/a − 1) "
+        "times the exaggerated rail height; with `rigid` they sit on them.",
         "- Blue: secondary suspension, orange: primary, red: MR damper lines (drawn "
         f"{DAMPER_DRAW_OFFSET:g} m ahead of the secondary spring they act beside), green: "
         "Equation-23 passenger points.",
         "",
+    ]
+
+
+def _markdown_series(scales: dict[str, tuple[float, float]]) -> list[str]:
+    lines = [
         "## Time series (SI)",
         "- `acceleration/car/*`: car-body vertical (m/s²), pitch and roll (rad/s²);",
         "  `acceleration/passenger/*`: Equation-23 points (m/s²).",
@@ -241,15 +267,24 @@ def _markdown(result: Result, params: Params, exaggeration: float, fps: float, n
     for d in DAMPERS:
         rs, fs = scales[d]
         lines.append(f"- {d}: rate {rs:.4g} m/s, force {fs:.4g} N")
+    return lines
+
+
+def _markdown(result: Result, params: Params, exaggeration: float, fps: float, n_frames: int,
+              scales: dict[str, tuple[float, float]], manifest: dict | None,
+              about_track: bool = True) -> str:
+    lines = _markdown_run(result, params)
+    lines += _markdown_scene(result, exaggeration, fps, n_frames, about_track)
+    lines += _markdown_series(scales)
     if manifest is not None:
         lines += ["", "## Manifest", "```json", json.dumps(manifest, indent=1), "```"]
     return "\n".join(lines) + "\n"
 
 
+# ---- blueprint -----------------------------------------------------------------------------
+
 def blueprint(exaggeration: float = DEFAULT_EXAGGERATION, spring_paths: list[str] | None = None):
     """The layout: 3D view and description (left); accelerations, dampers, hysteresis (right)."""
-    import rerun.blueprint as rrb
-
     scene = ["+ /car_body/**", "+ /truck/**", "+ /wheelset/**", "+ /spring/**", "+ /rail/**"]
     scene += [f"+ /damper/{d}/strut" for d in DAMPERS]
     left = rrb.Vertical(
@@ -282,6 +317,8 @@ def blueprint(exaggeration: float = DEFAULT_EXAGGERATION, spring_paths: list[str
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]), collapse_panels=False)
 
 
+# ---- the steps of record() -----------------------------------------------------------------
+
 def _check(result: Result) -> int:
     n = len(result.t)
     if n < 1:
@@ -294,6 +331,220 @@ def _check(result: Result) -> int:
             raise ValueError(f"Result.{name} has shape {shape}, expected ({n}, {cols})")
     return n
 
+
+def _hysteresis_scales(result: Result) -> dict[str, tuple[float, float]]:
+    """Per damper (max |δ̇|, max |F|), 1 where zero (a passive run has zero damper force)."""
+    scales = {}
+    for i, d in enumerate(DAMPERS):
+        rate = np.nanmax(np.abs(result.deflection_rate[:, i]))
+        force = np.nanmax(np.abs(result.force[:, i]))
+        scales[d] = (float(rate) if rate > 0 else 1.0, float(force) if force > 0 else 1.0)
+    return scales
+
+
+def _open_stream(path: Path, application_id: str, recording_id: str | None) -> rr.RecordingStream:
+    """A recording stream saving to ``path`` (its parent is created; failures are OSError)."""
+    path.parent.mkdir(parents=True, exist_ok=True)  # an unwritable place is an OSError
+    rec = rr.RecordingStream(application_id, recording_id=recording_id)
+    try:
+        rec.save(path)
+    except RuntimeError as exc:  # Rerun reports file errors as RuntimeError
+        raise OSError(f"cannot write the recording {path}: {exc}") from None
+    return rec
+
+
+def _log_static_geometry(rec: rr.RecordingStream, params: Params, ex: float) -> None:
+    """Boxes and cylinders of each body, in the body's own frame, and the passenger points."""
+    v, geo, pas = params.vehicle, params.geometry, params.passenger
+    rec.log("car_body", rr.Boxes3D(
+        centers=[(0.0, 0.0, -v.hcs + geo.car_height / 2)],
+        half_sizes=[(geo.car_length / 2, geo.car_width / 2, geo.car_height / 2)],
+        colors=[_COLORS["car"]], fill_mode="solid", labels=[f"car body (motion ×{ex:g})"]),
+        static=True)
+    rec.log("car_body/passenger_points", rr.Points3D(
+        [(sx * pas.xd, -sy * pas.yd, pas.zd) for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1))],
+        radii=0.12, colors=[_COLORS["passenger"]], labels=list(PASSENGER_POINTS)), static=True)
+    for ent in ("truck/leading", "truck/trailing"):
+        rec.log(ent, rr.Boxes3D(
+            half_sizes=[(geo.truck_length / 2, geo.truck_width / 2, geo.truck_height / 2)],
+            colors=[_COLORS["truck"]], fill_mode="solid",
+            labels=[f"{ent.split('/')[1]} truck (motion ×{ex:g})"]), static=True)
+    axle_r, wheel_w = 0.25 * geo.wheel_radius, 0.3 * geo.wheel_radius
+    along_y = rr.RotationAxisAngle(axis=(1.0, 0.0, 0.0), degrees=90.0)
+    for j in WHEELSET_NUMBERS:
+        rec.log(f"wheelset/{j}", rr.Cylinders3D(
+            lengths=[2 * v.a, wheel_w, wheel_w],
+            radii=[axle_r, geo.wheel_radius, geo.wheel_radius],
+            centers=[(0.0, 0.0, 0.0), (0.0, -v.a, 0.0), (0.0, v.a, 0.0)],
+            rotation_axis_angles=[along_y] * 3,
+            colors=[_COLORS["wheel"]] * 3, fill_mode="solid",
+            labels=[f"wheelset {j}", "", ""]), static=True)
+
+
+@dataclass
+class _Scene:
+    """The MuJoCo model the 3D scene is drawn from, with the sites and bodies it reads."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    layout: Layout
+    wheelset_map: np.ndarray  # (8, 8): rail heights → wheelset qpos
+    heave_scale: float  # the wheelset input's factor on the mean rail height
+    spring_sites: dict[str, list[list[int]]]  # element group → [site 1, site 2] per tendon
+    damper_sites: dict[str, list[int]]  # damper → [site 1, site 2]
+    bodies: dict[str, int]  # MJCF body name → body id
+
+
+def _scene_model(result: Result, params: Params) -> _Scene:
+    """The MJCF model of the run's configuration (passive or MR) and its scene mapping."""
+    config = "passive" if result.mode == "passive" else "mr"
+    model, layout = load_model(params, config=config)
+    T = wheelset_map(params, result.meta.get("wheelset_input", "paper"))
+    return _Scene(
+        model=model,
+        data=mujoco.MjData(model),
+        layout=layout,
+        wheelset_map=T,
+        heave_scale=2.0 * float(T[0, 0]),  # z_w = scale·(z_r + z_l)/2
+        spring_sites={g: [_tendon_sites(model, int(i)) for i in ids]
+                      for g, ids in layout.element_tendons.items()},
+        damper_sites={d: _tendon_sites(model, int(model.tendon(f"mr_damper_{d}").id))
+                      for d in DAMPERS},
+        bodies={name: int(model.body(name).id) for name in BODY_ENTITIES},
+    )
+
+
+@dataclass
+class _Frames:
+    """World positions of the drawn motion at each 3D frame (MuJoCo kinematics)."""
+
+    pos: dict[str, np.ndarray]  # body → (nf, 3)
+    quat: dict[str, np.ndarray]  # body → (nf, 4), Rerun xyzw
+    springs: dict[str, np.ndarray]  # element group → (nf, tendons, 2, 3)
+    struts: dict[str, np.ndarray]  # damper → (nf, 2, 3)
+
+
+def _kinematics(scene: _Scene, result: Result, params: Params, idx: np.ndarray, ex: float,
+                plane: np.ndarray | None) -> _Frames:
+    """Place the bodies, springs and damper struts of the exaggerated motion at rows ``idx``."""
+    model, data, layout = scene.model, scene.data, scene.layout
+    off = np.array([DAMPER_DRAW_OFFSET, 0.0, 0.0])
+    nf = len(idx)
+    out = _Frames(pos={name: np.empty((nf, 3)) for name in scene.bodies},
+                  quat={name: np.empty((nf, 4)) for name in scene.bodies},
+                  springs={g: np.empty((nf, len(s), 2, 3)) for g, s in scene.spring_sites.items()},
+                  struts={d: np.empty((nf, 2, 3)) for d in DAMPERS})
+    for f, k in enumerate(idx):
+        data.qpos[:] = 0.0
+        q_disp, rails_disp = _display(result, params, k, ex, plane, scene.heave_scale)
+        data.qpos[layout.vehicle_qpos] = q_disp
+        data.qpos[layout.wheelset_qpos] = scene.wheelset_map @ rails_disp
+        mujoco.mj_kinematics(model, data)
+        for name, b in scene.bodies.items():
+            out.pos[name][f] = data.xpos[b]
+            w, x, y, z = data.xquat[b]
+            out.quat[name][f] = (x, y, z, w)  # MuJoCo wxyz → Rerun xyzw
+        for g, pairs in scene.spring_sites.items():
+            for e, (s1, s2) in enumerate(pairs):
+                out.springs[g][f, e, 0] = data.site_xpos[s1]
+                out.springs[g][f, e, 1] = data.site_xpos[s2]
+        for d, sites in scene.damper_sites.items():
+            for e, s in enumerate(sites):
+                b = model.site_bodyid[s]
+                out.struts[d][f, e] = data.xpos[b] + data.xmat[b].reshape(3, 3) @ (model.site_pos[s] + off)
+    return out
+
+
+def _log_frames(rec: rr.RecordingStream, frames: list, kin: _Frames) -> None:
+    """Body transforms, spring lines and damper struts, one row per 3D frame."""
+    nf = len(next(iter(kin.pos.values())))
+    for name, ent in BODY_ENTITIES.items():
+        rec.send_columns(ent, indexes=frames,
+                         columns=rr.Transform3D.columns(translation=kin.pos[name], quaternion=kin.quat[name]))
+    for g, arr in kin.springs.items():
+        cls = "primary" if g.startswith("primary") else "secondary"
+        rec.log(f"spring/{g}", rr.LineStrips3D.from_fields(
+            colors=_COLORS[cls], radii=0.025 if cls == "primary" else 0.04), static=True)
+        k_per = arr.shape[1]
+        rec.send_columns(f"spring/{g}", indexes=frames, columns=rr.LineStrips3D.columns(
+            strips=list(arr.reshape(nf * k_per, 2, 3))).partition([k_per] * nf))
+    for d, arr in kin.struts.items():
+        rec.log(f"damper/{d}/strut", rr.LineStrips3D.from_fields(
+            colors=_COLORS["damper"], radii=0.07, labels=[f"MR damper {d}"]), static=True)
+        rec.send_columns(f"damper/{d}/strut", indexes=frames,
+                         columns=rr.LineStrips3D.columns(strips=list(arr)))
+
+
+def _log_rails(rec: rr.RecordingStream, frames: list, result: Result, params: Params,
+               idx: np.ndarray, ex: float, plane: np.ndarray | None) -> None:
+    """Rails under the vehicle, rebuilt from the recorded rail heights (vehicle frame x)."""
+    v = params.vehicle
+    t = np.asarray(result.t, dtype=float)
+    sigma, zr = _rail_profile(result, params)
+    x_front = v.l + v.b  # wheelset 1
+    x_grid = np.arange(-x_front - 6.0, x_front + 6.0 + 1e-9, 0.25)  # m: 4 points per 1 m wavelength
+    for side, col, y in (("right", 0, -v.a), ("left", 1, v.a)):
+        strips = []
+        for k in idx:
+            s = v.V * t[k] + (x_grid - x_front)
+            inside = (s >= sigma[0]) & (s <= sigma[-1])
+            z = np.interp(s[inside], sigma, zr[:, col])
+            if plane is not None:
+                r0, g, h = plane[k]
+                ref = r0 + g * x_grid[inside] + h * y
+                z = ref + ex * (z - ref)
+            else:
+                z = ex * z
+            strips.append(np.column_stack((x_grid[inside], np.full(z.size, y), z)))
+        rec.log(f"rail/{side}", rr.LineStrips3D.from_fields(
+            colors=_COLORS["rail"], radii=0.03, labels=[f"{side} rail (height ×{ex:g})"]), static=True)
+        rec.send_columns(f"rail/{side}", indexes=frames, columns=rr.LineStrips3D.columns(strips=strips))
+
+
+def _series(rec: rr.RecordingStream, full: list, ent: str, values: np.ndarray, name: str) -> None:
+    rec.log(ent, rr.SeriesLines(names=name), static=True)
+    rec.send_columns(ent, indexes=full,
+                     columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+
+def _log_time_series(rec: rr.RecordingStream, result: Result) -> None:
+    """Every scalar series at the full engine rate (:func:`time_series_entities`)."""
+    full = [rr.TimeColumn(TIMELINE, duration=np.asarray(result.t, dtype=float))]
+    for i, key in enumerate(CAR_AXES):
+        _series(rec, full, f"acceleration/car/{key}", result.qdd[:, i], f"{key} ({TABLE3_UNITS[key]})")
+    for i, p in enumerate(PASSENGER_POINTS):
+        _series(rec, full, f"acceleration/passenger/{p}", result.passenger[:, i],
+                f"{p} ({TABLE3_UNITS[p]})")
+    for i, key in enumerate(CAR_AXES):
+        _series(rec, full, f"displacement/car/{key}", result.q[:, i], f"{key} ({unit_of_coordinate(i)})")
+    for i, d in enumerate(DAMPERS):
+        for leaf, (legend, unit, attr) in _DAMPER_SERIES.items():
+            _series(rec, full, f"damper/{d}/{leaf}", getattr(result, attr)[:, i], f"{d} {legend} ({unit})")
+    for i, tag in enumerate(RAIL_TAGS):
+        _series(rec, full, f"rail_height/{tag}", result.rails[:, i], f"{tag} (m)")
+
+
+def _log_hysteresis(rec: rr.RecordingStream, frames: list, result: Result, idx: np.ndarray,
+                    scales: dict[str, tuple[float, float]]) -> None:
+    """Normalised force against deflection rate: whole loop, axes and the present point."""
+    for i, d in enumerate(DAMPERS):
+        rs, fs = scales[d]
+        xy = np.column_stack((result.deflection_rate[:, i] / rs, -result.force[:, i] / fs))
+        rec.log(f"hysteresis/{d}/loop", rr.LineStrips2D([xy.astype(np.float32)], radii=0.003,
+                                                        colors=[_COLORS["damper"]]), static=True)
+        rec.log(f"hysteresis/{d}/axes", rr.LineStrips2D(
+            [[(-1.1, 0.0), (1.1, 0.0)], [(0.0, -1.1), (0.0, 1.1)]], radii=0.004,
+            colors=[(200, 200, 200, 255)]), static=True)
+        rec.log(f"hysteresis/{d}/axes/labels", rr.Points2D(
+            [(1.0, 0.0), (0.0, -1.0)], radii=0.01,
+            labels=[f"δ̇ = {rs:.3g} m/s", f"F = {fs:.3g} N (up)"]), static=True)
+        rec.log(f"hysteresis/{d}/now", rr.Points2D.from_fields(radii=0.03, colors=[(255, 255, 255, 255)]),
+                static=True)
+        rec.send_columns(f"hysteresis/{d}/now", indexes=frames,
+                         columns=rr.Points2D.columns(positions=xy[idx]))
+
+
+# ---- record --------------------------------------------------------------------------------
 
 def record(
     result: Result,
@@ -335,176 +586,26 @@ def record(
         the short-wave rail irregularities are what is magnified. False: exaggerate absolute
         motions about the design position.
     """
-    import mujoco
-    import rerun as rr
-
-    from railmr_mj.sim.mujoco.model import load_model, wheelset_map
-
     n = _check(result)
     if not (math.isfinite(exaggeration) and exaggeration > 0):
         raise ValueError(f"exaggeration must be finite and > 0, got {exaggeration!r}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    t = np.asarray(result.t, dtype=float)
     idx = frame_indices(n, result.dt, fps)
-    ex = float(exaggeration)
-    v, geo, pas = params.vehicle, params.geometry, params.passenger
+    ex, path = float(exaggeration), Path(path)
+    scales = _hysteresis_scales(result)
 
-    # Hysteresis scales (guarded: a passive run has zero damper force).
-    scales = {}
-    for i, d in enumerate(DAMPERS):
-        rate = np.nanmax(np.abs(result.deflection_rate[:, i])) if n else 0.0
-        force = np.nanmax(np.abs(result.force[:, i])) if n else 0.0
-        scales[d] = (float(rate) if rate > 0 else 1.0, float(force) if force > 0 else 1.0)
-
-    rec = rr.RecordingStream(application_id, recording_id=recording_id)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)  # an unwritable place is an OSError
-    try:
-        rec.save(path)
-    except RuntimeError as exc:  # Rerun reports file errors as RuntimeError
-        raise OSError(f"cannot write the recording {path}: {exc}") from None
+    rec = _open_stream(path, application_id, recording_id)
     rec.send_blueprint(blueprint(ex))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("description", rr.TextDocument(
         _markdown(result, params, ex, fps, len(idx), scales, manifest, about_track),
         media_type=rr.MediaType.MARKDOWN), static=True)
+    _log_static_geometry(rec, params, ex)
 
-    # ---- static geometry in each body's frame -------------------------------------------
-    rec.log("car_body", rr.Boxes3D(
-        centers=[(0.0, 0.0, -v.hcs + geo.car_height / 2)],
-        half_sizes=[(geo.car_length / 2, geo.car_width / 2, geo.car_height / 2)],
-        colors=[_COLORS["car"]], fill_mode="solid", labels=[f"car body (motion ×{ex:g})"]),
-        static=True)
-    rec.log("car_body/passenger_points", rr.Points3D(
-        [(sx * pas.xd, -sy * pas.yd, pas.zd) for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1))],
-        radii=0.12, colors=[_COLORS["passenger"]], labels=list(PASSENGERS)), static=True)
-    for t_idx, ent in ((1, "truck/leading"), (2, "truck/trailing")):
-        rec.log(ent, rr.Boxes3D(
-            half_sizes=[(geo.truck_length / 2, geo.truck_width / 2, geo.truck_height / 2)],
-            colors=[_COLORS["truck"]], fill_mode="solid",
-            labels=[f"{ent.split('/')[1]} truck (motion ×{ex:g})"]), static=True)
-    axle_r, wheel_w = 0.25 * geo.wheel_radius, 0.3 * geo.wheel_radius
-    along_y = rr.RotationAxisAngle(axis=(1.0, 0.0, 0.0), degrees=90.0)
-    for j in WHEELSETS:
-        rec.log(f"wheelset/{j}", rr.Cylinders3D(
-            lengths=[2 * v.a, wheel_w, wheel_w],
-            radii=[axle_r, geo.wheel_radius, geo.wheel_radius],
-            centers=[(0.0, 0.0, 0.0), (0.0, -v.a, 0.0), (0.0, v.a, 0.0)],
-            rotation_axis_angles=[along_y] * 3,
-            colors=[_COLORS["wheel"]] * 3, fill_mode="solid",
-            labels=[f"wheelset {j}", "", ""]), static=True)
-
-    # ---- kinematics of the recorded motion (exaggerated) --------------------------------
-    config = "passive" if result.mode == "passive" else "mr"
-    model, layout = load_model(params, config=config)
-    data = mujoco.MjData(model)
-    T = wheelset_map(params, result.meta.get("wheelset_input", "paper"))
-    heave_scale = 2.0 * float(T[0, 0])  # z_w = scale·(z_r + z_l)/2
-    spring_sites = {g: [_tendon_sites(model, int(i)) for i in ids]
-                    for g, ids in layout.element_tendons.items()}
-    damper_sites = {d: _tendon_sites(model, int(model.tendon(f"mr_damper_{d}").id)) for d in DAMPERS}
-    bodies = {name: int(model.body(name).id) for name in BODY_ENTITIES}
-    off = np.array([DAMPER_DRAW_OFFSET, 0.0, 0.0])
     plane = track_plane(result, params) if about_track else None
-
-    nf = len(idx)
-    pos = {name: np.empty((nf, 3)) for name in bodies}
-    quat = {name: np.empty((nf, 4)) for name in bodies}
-    springs = {g: np.empty((nf, len(s), 2, 3)) for g, s in spring_sites.items()}
-    struts = {d: np.empty((nf, 2, 3)) for d in DAMPERS}
-    for f, k in enumerate(idx):
-        data.qpos[:] = 0.0
-        q_disp, rails_disp = _display(result, params, k, ex, plane, heave_scale)
-        data.qpos[layout.vehicle_qpos] = q_disp
-        data.qpos[layout.wheelset_qpos] = T @ rails_disp
-        mujoco.mj_kinematics(model, data)
-        for name, b in bodies.items():
-            pos[name][f] = data.xpos[b]
-            w, x, y, z = data.xquat[b]
-            quat[name][f] = (x, y, z, w)  # MuJoCo wxyz → Rerun xyzw
-        for g, pairs in spring_sites.items():
-            for e, (s1, s2) in enumerate(pairs):
-                springs[g][f, e, 0] = data.site_xpos[s1]
-                springs[g][f, e, 1] = data.site_xpos[s2]
-        for d, sites in damper_sites.items():
-            for e, s in enumerate(sites):
-                b = model.site_bodyid[s]
-                struts[d][f, e] = data.xpos[b] + data.xmat[b].reshape(3, 3) @ (model.site_pos[s] + off)
-
-    frames = [rr.TimeColumn(TIMELINE, duration=t[idx])]
-    for name, ent in BODY_ENTITIES.items():
-        rec.send_columns(ent, indexes=frames,
-                         columns=rr.Transform3D.columns(translation=pos[name], quaternion=quat[name]))
-    for g, arr in springs.items():
-        cls = "primary" if g.startswith("primary") else "secondary"
-        rec.log(f"spring/{g}", rr.LineStrips3D.from_fields(
-            colors=_COLORS[cls], radii=0.025 if cls == "primary" else 0.04), static=True)
-        k_per = arr.shape[1]
-        rec.send_columns(f"spring/{g}", indexes=frames, columns=rr.LineStrips3D.columns(
-            strips=list(arr.reshape(nf * k_per, 2, 3))).partition([k_per] * nf))
-    for d, arr in struts.items():
-        rec.log(f"damper/{d}/strut", rr.LineStrips3D.from_fields(
-            colors=_COLORS["damper"], radii=0.07, labels=[f"MR damper {d}"]), static=True)
-        rec.send_columns(f"damper/{d}/strut", indexes=frames,
-                         columns=rr.LineStrips3D.columns(strips=list(arr)))
-
-    # Rails under the vehicle, rebuilt from the recorded rail heights (vehicle frame x).
-    sigma, zr = _rail_profile(result, params)
-    x_front = v.l + v.b  # wheelset 1
-    x_grid = np.arange(-x_front - 6.0, x_front + 6.0 + 1e-9, 0.25)  # m: 4 points per 1 m wavelength
-    for side, col, y in (("right", 0, -v.a), ("left", 1, v.a)):
-        strips = []
-        for k in idx:
-            s = v.V * t[k] + (x_grid - x_front)
-            inside = (s >= sigma[0]) & (s <= sigma[-1])
-            z = np.interp(s[inside], sigma, zr[:, col])
-            if plane is not None:
-                r0, g, h = plane[k]
-                ref = r0 + g * x_grid[inside] + h * y
-                z = ref + ex * (z - ref)
-            else:
-                z = ex * z
-            strips.append(np.column_stack((x_grid[inside], np.full(z.size, y), z)))
-        rec.log(f"rail/{side}", rr.LineStrips3D.from_fields(
-            colors=_COLORS["rail"], radii=0.03, labels=[f"{side} rail (height ×{ex:g})"]), static=True)
-        rec.send_columns(f"rail/{side}", indexes=frames, columns=rr.LineStrips3D.columns(strips=strips))
-
-    # ---- full-rate time series ---------------------------------------------------------
-    full = [rr.TimeColumn(TIMELINE, duration=t)]
-
-    def series(ent: str, values: np.ndarray, name: str) -> None:
-        rec.log(ent, rr.SeriesLines(names=name), static=True)
-        rec.send_columns(ent, indexes=full,
-                         columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
-
-    for i, (key, unit) in enumerate((("vertical", "m/s²"), ("pitch", "rad/s²"), ("roll", "rad/s²"))):
-        series(f"acceleration/car/{key}", result.qdd[:, i], f"{key} ({unit})")
-    for i, p in enumerate(PASSENGERS):
-        series(f"acceleration/passenger/{p}", result.passenger[:, i], f"{p} (m/s²)")
-    for i, (key, unit) in enumerate((("vertical", "m"), ("pitch", "rad"), ("roll", "rad"))):
-        series(f"displacement/car/{key}", result.q[:, i], f"{key} ({unit})")
-    for i, d in enumerate(DAMPERS):
-        for leaf, (legend, unit, attr) in _DAMPER_SERIES.items():
-            series(f"damper/{d}/{leaf}", getattr(result, attr)[:, i], f"{d} {legend} ({unit})")
-    for j in WHEELSETS:
-        for si, s in enumerate(SIDE_TAGS):
-            series(f"rail_height/{j}{s}", result.rails[:, 2 * (j - 1) + si], f"{j}{s} (m)")
-
-    # ---- hysteresis (normalised force against deflection rate) --------------------------
-    for i, d in enumerate(DAMPERS):
-        rs, fs = scales[d]
-        xy = np.column_stack((result.deflection_rate[:, i] / rs, -result.force[:, i] / fs))
-        rec.log(f"hysteresis/{d}/loop", rr.LineStrips2D([xy.astype(np.float32)], radii=0.003,
-                                                        colors=[_COLORS["damper"]]), static=True)
-        rec.log(f"hysteresis/{d}/axes", rr.LineStrips2D(
-            [[(-1.1, 0.0), (1.1, 0.0)], [(0.0, -1.1), (0.0, 1.1)]], radii=0.004,
-            colors=[(200, 200, 200, 255)]), static=True)
-        rec.log(f"hysteresis/{d}/axes/labels", rr.Points2D(
-            [(1.0, 0.0), (0.0, -1.0)], radii=0.01,
-            labels=[f"δ̇ = {rs:.3g} m/s", f"F = {fs:.3g} N (up)"]), static=True)
-        rec.log(f"hysteresis/{d}/now", rr.Points2D.from_fields(radii=0.03, colors=[(255, 255, 255, 255)]),
-                static=True)
-        rec.send_columns(f"hysteresis/{d}/now", indexes=frames,
-                         columns=rr.Points2D.columns(positions=xy[idx]))
+    frames = [rr.TimeColumn(TIMELINE, duration=np.asarray(result.t, dtype=float)[idx])]
+    _log_frames(rec, frames, _kinematics(_scene_model(result, params), result, params, idx, ex, plane))
+    _log_rails(rec, frames, result, params, idx, ex, plane)
+    _log_time_series(rec, result)
+    _log_hysteresis(rec, frames, result, idx, scales)
     rec.disconnect()
     return path
