@@ -1,13 +1,13 @@
-"""LQG system controller of Liao & Wang (2003), SPEC §5 (Equations 17–20).
+"""LQG system controller of Liao & Wang (2003), docs/model.md §5 (Equations 17–20).
 
 Design (continuous, on the "mr" plant: csz = 0, the MR dampers' forces are the input u):
 
-    ẋ = A x + B u + G w,        y = Co x + D u + H w + v        (SPEC §1, Equation 16)
+    ẋ = A x + B u + G w,        y = Co x + D u + H w + v        (docs/model.md §1.6, Equation 16)
     u_d = −K x̂,   K = R⁻¹ Bᵀ S,   S A + Aᵀ S − S B R⁻¹ Bᵀ S + Q = 0
     x̂̇ = A x̂ + B u + Kf (y − Co x̂ − D u),   Kf = Sf Coᵀ Rf⁻¹,
     A Sf + Sf Aᵀ − Sf Coᵀ Rf⁻¹ Co Sf + G Qf Gᵀ = 0
 
-x = [q; q̇] (m, rad, m/s, rad/s) in SPEC order, u = the four damper forces on the car body
+x = [q; q̇] (m, rad, m/s, rad/s) in the order of docs/model.md §1.1, u = the four damper forces on the car body
 (N, positive up), y = the nine accelerations q̈ (m/s², rad/s²), w = [w1; ẇ1] rail heights (m)
 and rates (m/s).
 
@@ -73,7 +73,7 @@ N_STATE, N_INPUT, N_MEAS, N_TRACK = 18, 4, 9, 16
 
 @dataclass(frozen=True)
 class PaperWeights:
-    """The paper's LQG weights — Liao & Wang (2003), text after Equation 19 (SPEC §5).
+    """The paper's LQG weights — Liao & Wang (2003), text after Equation 19 (docs/model.md §5).
 
     Attributes
     ----------
@@ -116,7 +116,7 @@ class Weights(NamedTuple):
 
 
 def paper_weights(params: Params | None = None) -> Weights:
-    """The paper's (Q, R, Qf, Rf) (SPEC §5); see :class:`PaperWeights`.
+    """The paper's (Q, R, Qf, Rf) (docs/model.md §5); see :class:`PaperWeights`.
 
     ``params`` is accepted for a uniform design API; the paper's weights do not depend on it.
     """

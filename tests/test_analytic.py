@@ -31,7 +31,7 @@ def test_passive_system_is_stable(p):
 
 
 def test_known_entries_from_the_equations(p):
-    """Hand-derived entries of K and C (SPEC §1) for the paper vehicle."""
+    """Hand-derived entries of K and C (docs/model.md §1) for the paper vehicle."""
     v = p.vehicle
     m = an.build_matrices(p, "passive")
     assert m.K[0, 0] == pytest.approx(4 * v.ksz)

@@ -1,4 +1,4 @@
-"""LQG system controller (SPEC §5): design, estimators, and the controller in the analytic engine.
+"""LQG system controller (docs/model.md §5): design, estimators, and the controller in the analytic engine.
 
 Run with ``-s`` to see the measured numbers (agreement, RMS table, estimator tracking, timing).
 """

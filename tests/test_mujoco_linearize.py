@@ -52,7 +52,7 @@ def test_matrix_matches_analytic(pair, name):
 
 
 def test_rail_rate_columns_are_seen(pair):
-    """Dampers see the wheelset velocity (the mocap trap of NOTES): ∂f/∂ẇ1 = ΣcJᵀJw."""
+    """Dampers see the wheelset velocity (a mocap wheelset would have no velocity, so its dampers would not see it): ∂f/∂ẇ1 = ΣcJᵀJw."""
     ref, mj, _ = pair
     assert np.abs(ref.Fw[:, 8:]).max() > 0
     assert rel(mj.Fw[:, 8:], ref.Fw[:, 8:]) < TOL_MATRIX
@@ -159,7 +159,7 @@ def test_rk4_time_response_matches_analytic(vehicle, reading):
 
 
 def test_sensors_read_the_spec_accelerations():
-    """framelinacc/frameangacc give q̈ (SPEC order) and the Equation-23 passenger points."""
+    """framelinacc/frameangacc give q̈ (the order of docs/model.md §1.1) and the Equation-23 passenger points."""
     params = default_params()
     model, lay = load_model(params, config="mr")
     data = mujoco.MjData(model)

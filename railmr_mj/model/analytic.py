@@ -1,9 +1,9 @@
-"""Analytic 9-DOF model (SPEC §1): deflection list → M, C, K, Fu, Fw; state space; modes; FRF.
+"""Analytic 9-DOF model (docs/model.md §1): deflection list → M, C, K, Fu, Fw; state space; modes; FRF.
 
 Every suspension element is a linear deflection δ = J·q − Jw·w1 with stiffness k and damping c.
 The energy rule V = ½Σkδ², D = ½Σcδ̇² gives K = ΣkJᵀJ, C = ΣcJᵀJ, so M, C, K are symmetric by
 construction; where a printed equation of the paper disagrees (lost minus signs) this rule
-decides (SPEC §1, "Sign rule").
+decides (docs/model.md §1.4, "Sign rule").
 
 Coordinates q = [zc φc θc zt1 φt1 θt1 zt2 φt2 θt2] (m, rad): z up, φ pitch (positive lowers the
 front, x forward), θ roll (positive raises the right side). Control u = [f_lr f_ll f_tr f_tl] (N):
@@ -93,7 +93,7 @@ WHEELSET_INPUTS = ("paper", "rigid")
 
 
 def check_wheelset_input(reading: str) -> str:
-    """The reading of the wheelset input (SPEC §4), validated: "paper" or "rigid"."""
+    """The reading of the wheelset input (docs/model.md §4.6), validated: "paper" or "rigid"."""
     if reading not in WHEELSET_INPUTS:
         raise ValueError(f"wheelset_input must be 'paper' or 'rigid', got {reading!r}")
     return reading
@@ -119,7 +119,7 @@ def _wheel_input_row(v: VehicleParams, j: int, sy: float, reading: WheelsetInput
 def suspension_elements(
     params: Params, config: Config = "passive", wheelset_input: WheelsetInput = "paper"
 ) -> list[Element]:
-    """The 36 spring–damper elements of SPEC §1 as deflection rows (4 + 4 + 4 secondary, 3 × 8 primary).
+    """The 36 spring–damper elements of docs/model.md §1.3 as deflection rows (4 + 4 + 4 secondary, 3 × 8 primary).
 
     Parameters
     ----------
@@ -127,7 +127,7 @@ def suspension_elements(
     config : {"passive", "mr"}
         ``"mr"`` sets the secondary vertical viscous damping csz to 0 (MR dampers in its place).
     wheelset_input : {"paper", "rigid"}
-        Reading of the wheelset input to the primary springs (SPEC §4).
+        Reading of the wheelset input to the primary springs (docs/model.md §4.6).
     """
     if config not in ("passive", "mr"):
         raise ValueError(f"config must be 'passive' or 'mr', got {config!r}")
@@ -199,7 +199,7 @@ def static_equilibrium(mat: Matrices, w1: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class StateSpace:
-    """ẋ = A x + B u + G w,  y = Co x + D u + H w  (x = [q; q̇], y = q̈), SPEC §1 Equation 16."""
+    """ẋ = A x + B u + G w,  y = Co x + D u + H w  (x = [q; q̇], y = q̈), docs/model.md §1.6, Equation 16."""
 
     A: np.ndarray
     B: np.ndarray
@@ -210,7 +210,7 @@ class StateSpace:
 
 
 def state_space(mat: Matrices) -> StateSpace:
-    """State-space form (16) of the matrices, exactly as SPEC §1."""
+    """State-space form (16) of the matrices, exactly as docs/model.md §1.6."""
     Minv = np.linalg.inv(mat.M)
     Z, I = np.zeros((9, 9)), np.eye(9)
     Co = np.hstack([-Minv @ mat.K, -Minv @ mat.C])

@@ -1,4 +1,4 @@
-"""Track input: rail-height profiles and the eight wheelset inputs w1, ẇ1 (SPEC §4).
+"""Track input: rail-height profiles and the eight wheelset inputs w1, ẇ1 (docs/model.md §4).
 
 One job: turn a track description into z_r(s), z_l(s) and their slopes, and sample them at
 the four wheelsets. Three kinds of profile share one interface, :class:`RailProfile`:

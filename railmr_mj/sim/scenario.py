@@ -183,7 +183,7 @@ class Scenario:
 class Result:
     """Time series of one run (SI). Arrays have one row per engine step, t = 0 … duration.
 
-    q, qd, qdd : (T, 9) coordinates, rates and accelerations in SPEC order.
+    q, qd, qdd : (T, 9) coordinates, rates and accelerations in the order of docs/model.md §1.1.
     passenger : (T, 4) vertical accelerations at [fr fl rr rl] (m/s², Equation 23).
     deflection, deflection_rate : (T, 4) MR damper / secondary vertical deflections δ (m, m/s).
     force : (T, 4) secondary vertical damper force on the car body, positive up (N): the MR

@@ -40,7 +40,7 @@ def generalized_force(
     data: mujoco.MjData,
     layout: Layout,
 ) -> np.ndarray:
-    """Generalised force on the 9 vehicle DOFs (SPEC order) at data's state: mj_forward."""
+    """Generalised force on the 9 vehicle DOFs (the order of docs/model.md §1.1) at data's state: mj_forward."""
     mujoco.mj_forward(model, data)
     return data.qfrc_smooth[layout.vehicle_dof].copy()
 

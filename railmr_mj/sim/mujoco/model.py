@@ -1,9 +1,9 @@
-"""Load the MuJoCo vehicle and address it in SPEC order.
+"""Load the MuJoCo vehicle and address it in the order of docs/model.md §1.1.
 
 :func:`load_model` compiles :func:`railmr_mj.sim.mujoco.builder.build_mjcf` and returns the model
 with a :class:`Layout` of index arrays, so callers never look names up themselves:
 
-- ``data.qpos[layout.vehicle_qpos]`` / ``data.qvel[layout.vehicle_dof]`` are SPEC's q, q̇
+- ``data.qpos[layout.vehicle_qpos]`` / ``data.qvel[layout.vehicle_dof]`` are the q, q̇ of docs/model.md §1.1
   (q = [zc φc θc zt1 φt1 θt1 zt2 φt2 θt2], zero at the design geometry);
 - ``data.qpos[layout.wheelset_qpos]`` = [z_w1, θ_w1, …, z_w4, θ_w4], written by
   :func:`set_wheelsets` from the rail heights w1 through :func:`wheelset_qpos`;
@@ -59,7 +59,7 @@ class Layout:
     Attributes
     ----------
     vehicle_qpos, vehicle_dof : int arrays (9,)
-        qpos / qvel addresses of SPEC's q = [zc φc θc zt1 φt1 θt1 zt2 φt2 θt2].
+        qpos / qvel addresses of q (docs/model.md §1.1) = [zc φc θc zt1 φt1 θt1 zt2 φt2 θt2].
     wheelset_qpos, wheelset_dof : int arrays (8,)
         qpos / qvel addresses of [z_w1, θ_w1, z_w2, θ_w2, z_w3, θ_w3, z_w4, θ_w4].
     damper_tendons : int array (4,)
@@ -79,7 +79,7 @@ class Layout:
     passenger_sensors : int array (4,)
         sensordata index of the vertical acceleration at the Equation-23 points [fr fl rr rl].
     vehicle_acc_sensors : int array (9,)
-        sensordata indices that give q̈ in SPEC order, up to ``vehicle_acc_signs``.
+        sensordata indices that give q̈ in the order of docs/model.md §1.1, up to ``vehicle_acc_signs``.
     vehicle_acc_signs : float array (9,)
         q̈ = vehicle_acc_signs · sensordata[vehicle_acc_sensors] (about the design geometry).
     config, gravity : str, bool
@@ -172,7 +172,7 @@ def wheelset_qpos(
         ``"rigid"``: z_w = (z_r + z_l)/2, θ_w = (z_r − z_l)/(2a) — a rigid wheelset on two
         rails. ``"paper"`` (printed Appendix II): z_w = (dp/a)(z_r + z_l)/2, same θ_w. The axle
         box on side sy (+1 right at y = −dp) then moves by z_w + sy·dp·θ_w, which is
-        (dp/a)·z_side (paper) or (z_r + z_l)/2 + sy(dp/a)(z_r − z_l)/2 (rigid): SPEC §4.
+        (dp/a)·z_side (paper) or (z_r + z_l)/2 + sy(dp/a)(z_r − z_l)/2 (rigid): docs/model.md §4.6.
 
     Returns
     -------
@@ -242,5 +242,5 @@ def set_wheelsets(
 
 
 def vehicle_state(data: mujoco.MjData, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q̇) of the 9 vehicle DOFs in SPEC order (copies)."""
+    """(q, q̇) of the 9 vehicle DOFs in the order of docs/model.md §1.1 (copies)."""
     return data.qpos[layout.vehicle_qpos].copy(), data.qvel[layout.vehicle_dof].copy()
