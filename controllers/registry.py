@@ -20,6 +20,7 @@ from railmr_mj.model.params import Params
 from .base import Controller
 from .comfort_lqg import make as _comfort
 from .lqg import LQGController
+from .true_state_lqr import make_comfort as _true_state_comfort
 
 __all__ = ["ModeEntry", "MODES", "CONTROLLERS", "register", "make_controller", "CONTROL_DT",
            "mode_names", "row_key"]
@@ -133,6 +134,13 @@ register("semiactive-comfort", "acceleration-weighted LQG (car body + passenger 
          dict(color="tab:green", lw=1.2, ls="--"),
          "railmr (controllers/comfort_lqg.py); output-weighted LQR, Anderson & Moore §3.4",
          reproduction=True)(_comfort)
+
+
+# A bound: the comfort LQR on the true state with an ideal actuator (any force).
+register("ideal-active", "comfort LQR on the true state, ideal force device (bound)",
+         "Ideal active (bound)", dict(color="0.6", lw=1.0, ls=":"),
+         "railmr; Karnopp-style reference: the comfort LQR of controllers/comfort_lqg.py",
+         device="ideal-force", reference=True)(_true_state_comfort)
 
 
 def mode_names() -> tuple[str, ...]:

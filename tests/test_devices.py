@@ -17,6 +17,7 @@ import pytest
 from controllers.registry import make_controller
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
+from railmr_mj.reproduction.investigation import force_law_run
 from railmr_mj.sim.devices import DEVICES, KERNEL_PYTHON, DeviceError, register_device
 from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
@@ -125,3 +126,20 @@ def test_device_combinations_checked():
         _scenario("magic")
     with pytest.raises(DeviceError, match="c_min"):
         simulate(_scenario("ideal-semiactive", device_options=(("c_min", -1.0),)))
+
+
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+@pytest.mark.parametrize("law,device", [("active", "ideal-force"), ("semiactive", "ideal-semiactive")])
+def test_ideal_devices_reproduce_the_investigations_force_law(engine, law, device):
+    """The registered bound ``ideal-active`` (true-state comfort LQR) on an ideal device, as an
+    ordinary run, against the investigation's independent stepper (force_law_run). The device
+    applies each command one engine step later (1 ms here); force_law_run applies it at once.
+    Measured: ≤ 0.9 % apart on 5 s runs; on this 2 s run ≤ 1.4 % (roll, ideal semiactive, the
+    law most sensitive to the delay), so 2 %."""
+    ctrl = make_controller("ideal-active", P)
+    sc = Scenario(params=P, profile=PROFILE, duration=DURATION, mode="controlled",
+                  controller=ctrl, device=device, dt=1e-3)
+    got = simulate(sc, engine=engine).rms(T_START)
+    ref = force_law_run(P, PROFILE, DURATION, ctrl.K, law=law, dt=1e-3, t_start=T_START)
+    for key in ("vertical", "pitch", "roll", "fr", "fl", "rr", "rl"):
+        assert got[key] == pytest.approx(ref[key], rel=2e-2), key

@@ -1,0 +1,59 @@
+"""REFERENCE controller: an LQR on the true state, u_d = −K x (a bound, never realizable).
+
+It reads the true state through the control port (``reads_true_state``), which no realizable
+controller may do; its rows are marked as bounds. With the ``ideal-force`` device it is the ideal
+active suspension of the comfort LQR; with ``ideal-semiactive`` the ideal semiactive damper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.comfort_lqg import comfort_gain
+from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
+from railmr_mj.model.params import Params
+
+__all__ = ["TrueStateLQR", "make_comfort"]
+
+
+class TrueStateLQR:
+    """Desired forces u_d = −K x (N) from the true state x (18,); commands 0 V (it drives a
+    force device).
+
+    Parameters
+    ----------
+    K : ndarray, (4, 18)
+        Gain (N/m, N/rad, N·s/m, N·s/rad).
+    dt : float
+        Control step (s).
+    """
+
+    reads_true_state = True
+
+    def __init__(self, K: np.ndarray, dt: float = 1e-3) -> None:
+        self.K = np.asarray(K, dtype=float)
+        if self.K.shape != (4, 18) or not np.all(np.isfinite(self.K)):
+            raise ValueError(f"K must be a finite (4, 18) gain, got shape {self.K.shape}")
+        self.dt = float(dt)
+        self.reset()
+
+    def reset(self) -> None:
+        self._x = np.zeros(18)
+        self._fd = np.zeros(4)
+
+    def observe_state(self, t: float, x: np.ndarray) -> None:
+        self._x = np.asarray(x, dtype=float)
+
+    def step(self, t: float, accelerations: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        self._fd = -(self.K @ self._x)
+        return np.zeros(4)
+
+    @property
+    def desired_force(self) -> np.ndarray:
+        return self._fd
+
+
+def make_comfort(params: Params, dt: float, wheelset_input: str) -> TrueStateLQR:
+    """Registry factory: the comfort LQR gain (``controllers.comfort_lqg``) on the true state."""
+    ss = state_space(build_matrices(params, "mr", wheelset_input))
+    return TrueStateLQR(comfort_gain(ss, passenger_matrix(params)), dt=dt)
