@@ -4,12 +4,7 @@ import numpy as np
 import pytest
 
 from railmr_mj.model import analytic as an
-from railmr_mj.model.params import default_params, load_params
-
-
-@pytest.fixture(scope="module")
-def p():
-    return default_params()
+from railmr_mj.model.params import load_params
 
 
 @pytest.mark.parametrize("config", ["passive", "mr"])

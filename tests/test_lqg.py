@@ -28,17 +28,11 @@ from controllers.lqg import (
     paper_weights,
 )
 from railmr_mj.model.analytic import build_matrices, state_space
-from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
 from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
 
 DT = 1e-3
-
-
-@pytest.fixture(scope="module")
-def p():
-    return default_params()
 
 
 @pytest.fixture(scope="module")

@@ -4,17 +4,11 @@ import numpy as np
 import pytest
 
 from railmr_mj.model import analytic as an
-from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
 from railmr_mj.sim.scenario import Scenario, SimulationDiverged
 from railmr_mj.sim.simulate import simulate
 
 LEVEL = 0.04
-
-
-@pytest.fixture(scope="module")
-def p():
-    return default_params()
 
 
 def sc(p, mode="passive", duration=3.0, dt=5e-4, level=LEVEL, **kw):

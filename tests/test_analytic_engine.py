@@ -4,15 +4,9 @@ import numpy as np
 import pytest
 
 from railmr_mj.model import analytic as an
-from railmr_mj.model.params import default_params
 from railmr_mj.model.track import periodic_profile, random_track_for_run, spectrum_psd, wheelset_inputs
 from railmr_mj.sim.scenario import Scenario, SimulationDiverged
 from railmr_mj.sim.simulate import simulate
-
-
-@pytest.fixture(scope="module")
-def p():
-    return default_params()
 
 
 def scenario(p, mode="passive", duration=10.0, seed=1, level=1.0, dt=5e-4, **kw):

@@ -1,0 +1,13 @@
+"""Shared fixtures: the paper vehicle's parameters (immutable, so one per session)."""
+
+from __future__ import annotations
+
+import pytest
+
+from railmr_mj.model.params import Params, default_params
+
+
+@pytest.fixture(scope="session")
+def p() -> Params:
+    """The paper vehicle (railmr_mj/model/data/liao_wang_2003.toml), SI units."""
+    return default_params()
