@@ -1,21 +1,23 @@
-"""MJCF text of the 9-DOF vehicle (SPEC §1), generated from the parameters only.
+"""MuJoCo model of the 9-DOF vehicle (docs/model.md §1), built from the parameters only.
 
-Every physical number in the XML is computed here from :class:`~railmr_mj.model.params.Params`
-(masses, inertias, stiffness, damping, attachment points and heights); visual sizes come from
+The model is built with MuJoCo's model-editing API, :class:`mujoco.MjSpec`
+(:func:`build_spec`); :func:`build_mjcf` returns its MJCF text (``spec.to_xml()``). Every
+physical number comes from :class:`~railmr_mj.model.params.Params` (masses, inertias,
+stiffness, damping, attachment points and heights); visual sizes come from
 ``params.geometry``. Nothing is typed twice: change the parameter file and the model follows.
 
 Frame: x forward, y LEFT, z up; the leading truck is at x = +l. Bodies ``car_body``,
-``truck_leading``, ``truck_trailing`` each carry three joints in SPEC order [z, φ, θ]:
-slide z, hinge pitch (axis 0 1 0: positive lowers the front, as SPEC's φ) and hinge roll
-(axis −1 0 0: positive raises the RIGHT side, y < 0, as SPEC's θ). The four wheelsets are
-driven by the engine (see :func:`railmr_mj.sim.mujoco.model.wheelset_qpos`): a guidance body
-with a slide-z joint (primary longitudinal and lateral springs attach to it, so wheelset roll
-does not feed them) and a child with a roll hinge carrying the axle boxes (primary vertical
-springs attach there at y = ∓dp).
+``truck_leading``, ``truck_trailing`` each carry three joints in the coordinate order of
+docs/model.md §1.1, [z, φ, θ]: slide z, hinge pitch (axis 0 1 0: positive lowers the front)
+and hinge roll (axis −1 0 0: positive raises the RIGHT side, y < 0), the signs of §1.2. The
+four wheelsets are driven by the engine (see :func:`railmr_mj.sim.mujoco.model.wheelset_qpos`):
+a guidance body with a slide-z joint (primary longitudinal and lateral springs attach to it,
+so wheelset roll does not feed them) and a child with a roll hinge carrying the axle boxes
+(primary vertical springs attach there at y = ∓dp).
 
-Each spring–damper of SPEC §1 is a spatial tendon between sites on the real line of action,
-with ``stiffness``, ``damping`` and ``springlength`` equal to its site distance (zero rest
-force). A vertical element is one tendon named as in
+Each spring–damper of docs/model.md §1.3 is a spatial tendon between sites on the real line
+of action, with ``stiffness``, ``damping`` and ``springlength`` equal to its site distance
+(zero rest force). A vertical element is one tendon named as in
 :func:`railmr_mj.model.analytic.suspension_elements` (``secondary_vertical_lr``,
 ``primary_vertical_3l``, …); its sites sit at the two bodies' centre-of-gravity levels on the
 vertical line through the attachment point, so a gravity preload adds no geometric stiffness.
@@ -26,6 +28,10 @@ second-order length change a single finite tendon has under motion across its ax
 dampers are motors on the tendons ``mr_damper_lr … mr_damper_tl`` along the secondary
 vertical lines.
 
+The order in which the steps add elements is part of the model: MuJoCo numbers bodies, sites
+and tendons in the order they are added (per body, for sites), and
+:mod:`railmr_mj.sim.mujoco.model` and the recording rely on that layout as well as on the names.
+
 Run ``python -m railmr_mj.sim.mujoco.builder [PATH]`` to write the paper vehicle (passive
 configuration, gravity off) to ``mjcf/liao_wang_2003.xml``.
 """
@@ -33,13 +39,17 @@ configuration, gravity off) to ``mjcf/liao_wang_2003.xml``.
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
+
+import mujoco
 
 from railmr_mj.model.analytic import check_wheelset_input
 from railmr_mj.model.params import Params, default_params
 
 __all__ = [
     "build_mjcf",
+    "build_spec",
     "write_paper_mjcf",
     "PAPER_MJCF",
     "GRAVITY",
@@ -48,6 +58,7 @@ __all__ = [
     "HORIZONTAL_SITE_SPACING",
     "DAMPERS",
     "WHEELSETS",
+    "TRUCK_BODY",
     "TIMESTEP",
 ]
 
@@ -58,12 +69,12 @@ TIMESTEP = 5e-4  # s, default step in <option>; an engine may override it
 # wheelset joint by ≲ 1e-3 m/s² · dt² within a step; the engine resets qpos/qvel every step.
 WHEELSET_ARMATURE = 1e9  # kg (slide) and kg·m² (roll hinge)
 # A moving body needs positive mass; the wheelset's motion is prescribed, so its mass enters
-# nothing (gravcomp="1" cancels its weight when gravity is on). Not a paper parameter.
+# nothing (gravcomp = 1 cancels its weight when gravity is on). Not a paper parameter.
 WHEELSET_PLACEHOLDER_MASS = 1.0  # kg (and kg·m² on each principal axis)
 # Distance between the two sites of each half tendon of a horizontal (longitudinal or lateral)
 # element, centred on the attachment point along the element's axis. It does not enter the
-# linear model; with the antiparallel pair (see build_mjcf) it enters the forces only at third
-# order in the motion, ~ (Δ/s)² relative for a motion Δ across the axis.
+# linear model; with the antiparallel pair (see _add_horizontal) it enters the forces only at
+# third order in the motion, ~ (Δ/s)² relative for a motion Δ across the axis.
 HORIZONTAL_SITE_SPACING = 0.5  # m
 
 DAMPERS = ("lr", "ll", "tr", "tl")
@@ -72,20 +83,24 @@ SIDES = (("r", +1.0), ("l", -1.0))  # sy = +1 right (y < 0), −1 left (y > 0)
 WHEELSETS = {1: (1, -1.0), 2: (1, +1.0), 3: (2, -1.0), 4: (2, +1.0)}
 TRUCK_BODY = {1: "truck_leading", 2: "truck_trailing"}
 TRUCK_TAG = {1: "l", 2: "t"}
+PASSENGERS = (("fr", 1, 1), ("fl", 1, -1), ("rr", -1, 1), ("rl", -1, -1))  # tag, sx, sy
 
 PAPER_MJCF = Path("mjcf") / "liao_wang_2003.xml"
 
+# The comment at the top of the MJCF: the only comment MuJoCo keeps in a spec and writes out.
+HEADER = """ Generated by railmr_mj.sim.mujoco.builder (mujoco.MjSpec) from the parameters
+       (railmr_mj/model/data/liao_wang_2003.toml): do not edit; python -m
+       railmr_mj.sim.mujoco.builder rewrites it. mjcf/README.md describes the model.
+       qpos[0:9] = [zc phic thetac zt1 phit1 thetat1 zt2 phit2 thetat2], docs/model.md
+       section 1.1; the engine writes the wheelset joints every step. RK4: the implicit
+       integrators drop the tendon damping between the car body and the trucks. """
 
-def _f(x: float) -> str:
-    """Shortest round-trip text of a float (exact value in the XML)."""
-    x = float(x)
-    if x == 0.0:
-        return "0"
-    return repr(x)
+# Visual only (no physics depends on them): colours and the viewer's camera.
+TENDON_RGBA = {"secondary": (0.2, 0.6, 1, 1), "primary": (1, 0.6, 0.1, 1), "mr": (0.9, 0.1, 0.1, 1)}
+MATERIAL_RGBA = {"car": (0.75, 0.78, 0.82, 0.35), "truck": (0.25, 0.25, 0.28, 0.6),
+                 "wheel": (0.55, 0.55, 0.6, 1), "rail": (0.6, 0.6, 0.65, 1)}
 
-
-def _v(*xs: float) -> str:
-    return " ".join(_f(x) for x in xs)
+Vec3 = tuple[float, float, float]
 
 
 class _Heights:
@@ -108,13 +123,398 @@ def _static_loads(params: Params) -> tuple[float, float]:
     return f_secondary, f_primary
 
 
+@dataclass
+class _Build:
+    """What the building steps share.
+
+    Attributes
+    ----------
+    spec : mujoco.MjSpec
+        The model under construction.
+    params : Params
+        The vehicle.
+    h : _Heights
+        Heights of the design geometry (m).
+    origin : dict[str, Vec3]
+        World position (m) of each body's origin at the design geometry: the centres of
+        gravity, the axle centre for both bodies of a wheelset.
+    bodies : dict[str, mujoco.MjsBody]
+        The bodies added so far, by name.
+    classes : dict[str, mujoco.MjsDefault]
+        Default classes of the tendons (``secondary``, ``primary``, ``mr``).
+    """
+
+    spec: mujoco.MjSpec
+    params: Params
+    h: _Heights
+    origin: dict[str, Vec3]
+    bodies: dict[str, mujoco.MjsBody] = field(default_factory=dict)
+    classes: dict[str, mujoco.MjsDefault] = field(default_factory=dict)
+
+    def site(self, body: str, name: str, world: Vec3) -> str:
+        """Add a site at the world point ``world`` (m, design geometry) to ``body``."""
+        o = self.origin[body]
+        pos = [world[0] - o[0], world[1] - o[1], world[2] - o[2]]
+        self.bodies[body].add_site(name=name, pos=pos)
+        return name
+
+    def tendon(self, name: str, cls: str, k: float, c: float, rest: float,
+               sites: tuple[str, str]) -> None:
+        """Add a spatial tendon through two sites: stiffness k (N/m), damping c (N·s/m) and
+        spring rest length ``rest`` (m); the force along it is −k(L − rest) − c·L̇."""
+        ten = self.spec.add_tendon(self.classes[cls], name=name, stiffness=[k, 0.0, 0.0],
+                                   damping=[c, 0.0, 0.0], springlength=[rest, rest])
+        for s in sites:
+            ten.wrap_site(s)
+
+
+def _truck_x(params: Params) -> dict[int, float]:
+    """x (m) of each truck's centre: the leading truck in front."""
+    return {1: params.vehicle.l, 2: -params.vehicle.l}
+
+
+def _wheel_x(params: Params) -> dict[int, float]:
+    """x (m) of each wheelset's axle: a truck's front wheelset (sx = −1) at +b from it."""
+    truck_x = _truck_x(params)
+    return {j: truck_x[t] - sx * params.vehicle.b for j, (t, sx) in WHEELSETS.items()}
+
+
+def _body_origins(params: Params, h: _Heights) -> dict[str, Vec3]:
+    """World origin (m) of every body at the design geometry (see :class:`_Build`)."""
+    truck_x, wheel_x = _truck_x(params), _wheel_x(params)
+    origin = {"car_body": (0.0, 0.0, h.car)}
+    for t in (1, 2):
+        origin[TRUCK_BODY[t]] = (truck_x[t], 0.0, h.truck)
+    for j in WHEELSETS:
+        origin[f"wheelset_{j}"] = origin[f"wheelset_{j}_axle"] = (wheel_x[j], 0.0, h.axle)
+    return origin
+
+
+def _set_options(spec: mujoco.MjSpec, gravity: bool) -> None:
+    """Model name, header comment, compiler, simulation options and viewer settings."""
+    spec.modelname = "liao_wang_2003"
+    spec.comment = HEADER
+    spec.compiler.degree = False  # angles in radians
+    spec.compiler.autolimits = True
+    # Save the spec as written: every number exactly (the compiled values would be rounded to
+    # the digits MuJoCo prints), fromto and motors in their own notation.
+    spec.compiler.savecompiled = False
+    spec.compiler.savecanonical = False
+    spec.option.timestep = TIMESTEP
+    # RK4: the implicit integrators keep only the per-tree blocks of the damping derivative
+    # and so drop the tendon damping between the car body and the trucks (separate trees).
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    spec.option.gravity = [0.0, 0.0, -GRAVITY] if gravity else [0.0, 0.0, 0.0]
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # geoms are visual only
+    spec.visual.global_.azimuth = -130.0
+    spec.visual.global_.elevation = -20.0
+    spec.visual.map.znear = 0.01
+
+
+def _add_defaults(b: _Build) -> None:
+    """Geoms without contact or mass role, small sites, and one tendon class per colour.
+
+    The root class is set before the tendon classes are added: a class copies its parent's
+    values when it is created.
+    """
+    r = b.params.geometry.wheel_radius
+    root = b.spec.default
+    root.geom.contype = 0
+    root.geom.conaffinity = 0
+    root.geom.group = 1
+    root.site.size[0] = 0.06 * r  # m; a sphere, so only the radius matters
+    root.site.group = 3
+    root.tendon.width = 0.03 * r  # m
+    for name, rgba in TENDON_RGBA.items():
+        cls = b.spec.add_default(name, root)
+        cls.tendon.rgba = rgba
+        b.classes[name] = cls
+
+
+def _add_assets(spec: mujoco.MjSpec) -> None:
+    """Checker texture of the ground and the materials of the visual geoms."""
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, rgb1=[0.25, 0.3, 0.35],
+                     rgb2=[0.2, 0.25, 0.3], width=512, height=512)
+    grid = spec.add_material(name="grid", texrepeat=[1.0, 1.0], texuniform=True)
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    for name, rgba in MATERIAL_RGBA.items():
+        spec.add_material(name=name, rgba=rgba)
+
+
+def _add_scene(b: _Build) -> None:
+    """Light, ground plane and the two rails (visual; the rails' heights are the input)."""
+    v, world = b.params.vehicle, b.spec.worldbody
+    axle_r = 0.25 * b.params.geometry.wheel_radius  # m, also the rail's half height
+    world.add_light(pos=[0.0, 0.0, 4 * b.h.car], dir=[0.0, 0.0, -1.0],
+                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    span = 2 * (v.l + v.b) + 2 * b.params.geometry.car_length  # m
+    world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[span, span, 0.1],
+                   material="grid")
+    for side, sy in SIDES:
+        world.add_geom(name=f"rail_{side}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                       pos=[0.0, -sy * v.a, -axle_r / 2],
+                       size=[span / 2, axle_r / 2, axle_r / 2], material="rail")
+
+
+def _add_rigid_body(b: _Build, name: str, joint_prefix: str, mass: float, ix: float,
+                    iy: float) -> mujoco.MjsBody:
+    """A car body or truck: origin at its centre of gravity, joints [z, pitch, roll].
+
+    Parameters
+    ----------
+    name, joint_prefix : str
+        Body name; joints are ``<joint_prefix>_z``, ``_pitch``, ``_roll``.
+    mass : float
+        kg.
+    ix, iy : float
+        Roll (x) and pitch (y) inertia, kg·m². Yaw is no DOF and no parameter: Iz = ix + iy
+        is an arbitrary valid value (it satisfies the triangle inequality).
+    """
+    body = b.spec.worldbody.add_body(name=name, pos=list(b.origin[name]), mass=mass,
+                                     inertia=[ix, iy, ix + iy], ipos=[0.0, 0.0, 0.0],
+                                     explicitinertial=True)
+    # Coordinate order and signs of docs/model.md §1.1–§1.2: z up; pitch about +y lowers the
+    # front (x > 0); roll about −x raises the right side (y < 0).
+    body.add_joint(name=f"{joint_prefix}_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+    body.add_joint(name=f"{joint_prefix}_pitch", type=mujoco.mjtJoint.mjJNT_HINGE,
+                   axis=[0, 1, 0])
+    body.add_joint(name=f"{joint_prefix}_roll", type=mujoco.mjtJoint.mjJNT_HINGE,
+                   axis=[-1, 0, 0])
+    b.bodies[name] = body
+    return body
+
+
+def _add_car_body(b: _Build) -> None:
+    """Car body with its box, the centre site and the Equation-23 passenger sites."""
+    v, geo, pas = b.params.vehicle, b.params.geometry, b.params.passenger
+    body = _add_rigid_body(b, "car_body", "car", v.mc, v.Icx, v.Icy)
+    # The box's floor is at the secondary plane (hcs below the CG).
+    body.add_geom(name="car_box", type=mujoco.mjtGeom.mjGEOM_BOX,
+                  pos=[0.0, 0.0, -v.hcs + geo.car_height / 2],
+                  size=[geo.car_length / 2, geo.car_width / 2, geo.car_height / 2],
+                  material="car")
+    b.site("car_body", "car_center", b.origin["car_body"])
+    for tag, sx, sy in PASSENGERS:  # front +x, right −y (docs/model.md §1.7)
+        b.site("car_body", f"passenger_{tag}", (sx * pas.xd, -sy * pas.yd, b.h.car + pas.zd))
+
+
+def _add_truck(b: _Build, t: int) -> None:
+    """Truck ``t`` (1 leading, 2 trailing) with its box and centre site."""
+    v, geo = b.params.vehicle, b.params.geometry
+    name = TRUCK_BODY[t]
+    body = _add_rigid_body(b, name, name, v.mt, v.Itx, v.Ity)
+    body.add_geom(name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX,
+                  size=[geo.truck_length / 2, geo.truck_width / 2, geo.truck_height / 2],
+                  material="truck")
+    b.site(name, f"{name}_center", b.origin[name])
+
+
+def _add_wheelset(b: _Build, j: int) -> None:
+    """Wheelset ``j``: guidance body (slide z) and its axle (roll hinge), both prescribed.
+
+    Joints rather than mocap bodies, so the dampers see the wheelset velocity (tendon damping
+    uses J·qvel, and mocap bodies have none). The engine writes their qpos and qvel every
+    step (:func:`railmr_mj.sim.mujoco.model.set_wheelsets`); the huge armature keeps the
+    suspension forces from moving them within a step, gravcomp cancels their own weight.
+    """
+    v, r = b.params.vehicle, b.params.geometry.wheel_radius
+    m = WHEELSET_PLACEHOLDER_MASS
+    placeholder = {"mass": m, "inertia": [m, m, m], "ipos": [0.0, 0.0, 0.0],
+                   "explicitinertial": True, "gravcomp": 1.0}
+    guide = b.spec.worldbody.add_body(name=f"wheelset_{j}", pos=list(b.origin[f"wheelset_{j}"]),
+                                      **placeholder)
+    guide.add_joint(name=f"wheelset_{j}_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
+                    armature=WHEELSET_ARMATURE)
+    axle = guide.add_body(name=f"wheelset_{j}_axle", **placeholder)
+    axle.add_joint(name=f"wheelset_{j}_roll", type=mujoco.mjtJoint.mjJNT_HINGE,
+                   axis=[-1, 0, 0], armature=WHEELSET_ARMATURE)
+    cylinder = mujoco.mjtGeom.mjGEOM_CYLINDER
+    axle.add_geom(name=f"wheelset_{j}_axle_geom", type=cylinder, size=[0.25 * r, 0.0, 0.0],
+                  fromto=[0.0, -v.a, 0.0, 0.0, v.a, 0.0], material="wheel")
+    wheel_w = 0.3 * r  # m, the wheel's width; it is centred on the contact point (y = ±a)
+    for side, sy in SIDES:
+        axle.add_geom(name=f"wheel_{j}{side}", type=cylinder, size=[r, 0.0, 0.0],
+                      fromto=[0.0, -sy * (v.a - wheel_w / 2), 0.0,
+                              0.0, -sy * (v.a + wheel_w / 2), 0.0], material="wheel")
+    b.bodies[f"wheelset_{j}"], b.bodies[f"wheelset_{j}_axle"] = guide, axle
+
+
+def _add_horizontal(b: _Build, name: str, cls: str, k: float, c: float, point: Vec3,
+                    axis: int, body_a: str, role_a: str, body_b: str, role_b: str) -> None:
+    """A horizontal element as two antiparallel half tendons ``name_a``, ``name_b``.
+
+    Half a runs from body_a's site at P − (s/2)·axis to body_b's at P + (s/2)·axis, half b
+    the other way round, each with k/2 and c/2. Their linear forces add up to the element;
+    the second-order length change of one tendon under motion across its axis (Δ²/2s)
+    pulls one way in half a and the other way in half b, so the pair keeps only the
+    geometric terms an ideal zero-length spring would have (no dependence on s).
+
+    Parameters
+    ----------
+    point : Vec3
+        Attachment point P (m, world, design geometry).
+    axis : {0, 1}
+        The element's direction: 0 longitudinal (x), 1 lateral (y).
+    body_a, body_b : str
+        The two bodies; sites are named ``<name>_<half>_<role>``.
+    """
+    e = HORIZONTAL_SITE_SPACING
+    for half, sgn in (("a", -1.0), ("b", +1.0)):
+        pa, pb = list(point), list(point)
+        pa[axis] += sgn * e / 2
+        pb[axis] -= sgn * e / 2
+        sa = b.site(body_a, f"{name}_{half}_{role_a}", tuple(pa))
+        sb = b.site(body_b, f"{name}_{half}_{role_b}", tuple(pb))
+        b.tendon(f"{name}_{half}", cls, k / 2, c / 2, e, (sa, sb))
+
+
+def _vertical_rest_lengths(b: _Build, gravity: bool) -> tuple[float, float, float]:
+    """Site distances and spring rest lengths (m) of the vertical elements.
+
+    Returns ``(L_sv, L0_sv, L0_pz)``: the secondary site distance (truck CG to car CG, also
+    the MR dampers' rest length) and the rest lengths of the secondary and primary springs.
+    With gravity a compressive static force F needs L0 = L + F/k, since the tendon force is
+    −k(L − L0): the vehicle then rests at its design geometry.
+    """
+    v, h = b.params.vehicle, b.h
+    f_sec, f_pri = _static_loads(b.params) if gravity else (0.0, 0.0)
+    L_sv = h.car - h.truck  # = hts + hcs
+    L_pz = h.truck - h.axle  # = hwp + |htp|
+    return L_sv, L_sv + f_sec / v.ksz, L_pz + f_pri / v.kpz
+
+
+def _add_secondary_suspension(b: _Build, csz: float, L0_sv: float) -> dict[str, tuple[str, str]]:
+    """Secondary elements at (±l, ±ds): the four verticals, then per side the longitudinal and
+    lateral pairs in the secondary plane (hcs below the car CG, hts above the truck CG).
+
+    The vertical sites sit at the truck and car CG levels on the vertical line through the
+    attachment point: a vertical force's moment does not depend on where along its line it
+    acts, and at these heights a body's pitch or roll moves its site only along the line, so
+    a preload adds no geometric stiffness (a short compressed strut of length s would add
+    −F/s of lateral stiffness and, with the paper's numbers, tip the car over in roll).
+
+    Returns
+    -------
+    dict[str, tuple[str, str]]
+        The (truck, car) sites of each vertical element, by damper tag (``lr`` …), for the MR
+        damper lines.
+    """
+    v, h, truck_x = b.params.vehicle, b.h, _truck_x(b.params)
+    lines = {}
+    for t in (1, 2):
+        for side, sy in SIDES:
+            tag = f"{TRUCK_TAG[t]}{side}"
+            x, y = truck_x[t], -sy * v.ds
+            s_t = b.site(TRUCK_BODY[t], f"secondary_vertical_{tag}_truck", (x, y, h.truck))
+            s_c = b.site("car_body", f"secondary_vertical_{tag}_car", (x, y, h.car))
+            b.tendon(f"secondary_vertical_{tag}", "secondary", v.ksz, csz, L0_sv, (s_t, s_c))
+            lines[tag] = (s_t, s_c)
+    for t in (1, 2):
+        for side, sy in SIDES:
+            tag, truck = f"{TRUCK_TAG[t]}{side}", TRUCK_BODY[t]
+            point = (truck_x[t], -sy * v.ds, h.secondary)
+            _add_horizontal(b, f"secondary_longitudinal_{tag}", "secondary", v.ksx, v.csx,
+                            point, 0, truck, "truck", "car_body", "car")
+            _add_horizontal(b, f"secondary_lateral_{tag}", "secondary", v.ksy, v.csy, point, 1,
+                            truck, "truck", "car_body", "car")
+    return lines
+
+
+def _add_primary_suspension(b: _Build, L0_pz: float) -> None:
+    """Primary elements at each wheel (±b, ±dp), wheel by wheel: the vertical from the axle
+    box (on the rolling axle, at the axle centre's level) to the truck CG level; the
+    longitudinal and lateral pairs in the primary plane (|htp| below the truck CG, hwp above
+    the axle) to the wheelset's guidance body, which does not roll."""
+    v, h, wheel_x = b.params.vehicle, b.h, _wheel_x(b.params)
+    for j, (t, _sx) in WHEELSETS.items():
+        truck = TRUCK_BODY[t]
+        for side, sy in SIDES:
+            tag = f"{j}{side}"
+            x, y = wheel_x[j], -sy * v.dp
+            s_a = b.site(f"wheelset_{j}_axle", f"primary_vertical_{tag}_axlebox", (x, y, h.axle))
+            s_t = b.site(truck, f"primary_vertical_{tag}_truck", (x, y, h.truck))
+            b.tendon(f"primary_vertical_{tag}", "primary", v.kpz, v.cpz, L0_pz, (s_a, s_t))
+            point = (x, y, h.primary)
+            _add_horizontal(b, f"primary_longitudinal_{tag}", "primary", v.kpx, v.cpx, point,
+                            0, truck, "truck", f"wheelset_{j}", "guide")
+            _add_horizontal(b, f"primary_lateral_{tag}", "primary", v.kpy, v.cpy, point, 1,
+                            truck, "truck", f"wheelset_{j}", "guide")
+
+
+def _add_mr_dampers(b: _Build, lines: dict[str, tuple[str, str]], rest: float) -> None:
+    """MR damper lines ``mr_damper_*`` on the secondary vertical sites and their motors.
+
+    The tendons carry no stiffness or damping: the force is the motor's. ctrl (N) is the
+    force pushing the two ends apart, i.e. the force on the car body, upward: the analytic u
+    (docs/model.md §1.2). Present in both configurations; ctrl stays 0 in "passive".
+    """
+    for d in DAMPERS:
+        b.tendon(f"mr_damper_{d}", "mr", 0.0, 0.0, rest, lines[d])
+    for d in DAMPERS:
+        motor = b.spec.add_actuator(name=f"mr_{d}", target=f"mr_damper_{d}",
+                                    trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                                    gear=[1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        motor.set_to_motor()  # unit gain, no bias, no dynamics; unlimited (no ctrlrange)
+
+
+def _add_sensors(spec: mujoco.MjSpec) -> None:
+    """World-frame linear accelerations at the centres and passenger points, angular ones at
+    the centres (proper acceleration a − g when gravity is on)."""
+    lin, ang = mujoco.mjtSensor.mjSENS_FRAMELINACC, mujoco.mjtSensor.mjSENS_FRAMEANGACC
+    sensors = [("acc_car", lin, "car_center")]
+    sensors += [(f"acc_{tag}", lin, f"passenger_{tag}") for tag, _sx, _sy in PASSENGERS]
+    sensors += [(f"acc_{TRUCK_BODY[t]}", lin, f"{TRUCK_BODY[t]}_center") for t in (1, 2)]
+    sensors += [("angacc_car", ang, "car_center")]
+    sensors += [(f"angacc_{TRUCK_BODY[t]}", ang, f"{TRUCK_BODY[t]}_center") for t in (1, 2)]
+    for name, kind, site in sensors:
+        spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+
+
+def _check_options(config: str, wheelset_input: str) -> None:
+    """Raise ValueError for an unknown configuration or wheelset reading."""
+    if config not in ("passive", "mr"):
+        raise ValueError(f"config must be 'passive' or 'mr', got {config!r}")
+    check_wheelset_input(wheelset_input)
+
+
+def build_spec(
+    params: Params,
+    config: str = "passive",
+    gravity: bool = False,
+    wheelset_input: str = "paper",
+) -> mujoco.MjSpec:
+    """The vehicle as a :class:`mujoco.MjSpec` (not compiled). Options as :func:`build_mjcf`."""
+    _check_options(config, wheelset_input)
+    h = _Heights(params)
+    b = _Build(spec=mujoco.MjSpec(), params=params, h=h, origin=_body_origins(params, h))
+    _set_options(b.spec, gravity)
+    _add_defaults(b)
+    _add_assets(b.spec)
+    _add_scene(b)
+    # Bodies first, in this order (it is the body and joint numbering); then the suspension,
+    # whose sites join them.
+    _add_car_body(b)
+    for t in (1, 2):
+        _add_truck(b, t)
+    for j in WHEELSETS:
+        _add_wheelset(b, j)
+    L_sv, L0_sv, L0_pz = _vertical_rest_lengths(b, gravity)
+    csz = params.vehicle.csz if config == "passive" else 0.0  # "mr": the MR dampers replace it
+    lines = _add_secondary_suspension(b, csz, L0_sv)
+    _add_primary_suspension(b, L0_pz)
+    _add_mr_dampers(b, lines, L_sv)
+    _add_sensors(b.spec)
+    return b.spec
+
+
 def build_mjcf(
     params: Params,
     config: str = "passive",
     gravity: bool = False,
     wheelset_input: str = "paper",
 ) -> str:
-    """MJCF text of the vehicle.
+    """MJCF text of the vehicle: ``build_spec(...).to_xml()``.
 
     Parameters
     ----------
@@ -126,277 +526,21 @@ def build_mjcf(
         motors on the tendons ``mr_damper_lr … mr_damper_tl``; in ``"passive"`` their ctrl
         stays 0.
     gravity : bool
-        Off (default): ``gravity="0 0 0"``, the paper's linear model about equilibrium. On:
-        standard gravity, and each vertical spring's ``springlength`` is preloaded so its
+        Off (default): gravity (0, 0, 0) m/s², the paper's linear model about equilibrium.
+        On: standard gravity, and each vertical spring's ``springlength`` is preloaded so its
         static force carries the weight above it: the vehicle rests at its design geometry.
     wheelset_input : {"paper", "rigid"}
-        Accepted for symmetry with the other builders: the XML does not depend on it (the
+        Accepted for symmetry with the other builders: the model does not depend on it (the
         reading is the mapping from rail heights to wheelset joints, applied by the engine:
         :func:`railmr_mj.sim.mujoco.model.wheelset_qpos`).
 
     Returns
     -------
     str
-        The MJCF document.
+        The MJCF document. It is saved as the spec is written (``savecompiled`` off), so it
+        holds every number exactly and compiles to the same model as the spec.
     """
-    if config not in ("passive", "mr"):
-        raise ValueError(f"config must be 'passive' or 'mr', got {config!r}")
-    check_wheelset_input(wheelset_input)
-    v, geo, pas = params.vehicle, params.geometry, params.passenger
-    h = _Heights(params)
-    csz = v.csz if config == "passive" else 0.0
-    f_sec, f_pri = _static_loads(params) if gravity else (0.0, 0.0)
-    e = HORIZONTAL_SITE_SPACING
-
-    # Visual sizes (fractions of the geometry section; no physics depends on them).
-    site_r = 0.06 * geo.wheel_radius
-    ten_w = 0.03 * geo.wheel_radius
-    wheel_w = 0.3 * geo.wheel_radius
-    axle_r = 0.25 * geo.wheel_radius
-
-    # Body origins (world, design geometry) = centres of gravity; wheelsets at the axle centre.
-    truck_x = {1: v.l, 2: -v.l}
-    wheel_x = {j: truck_x[t] - sx * v.b for j, (t, sx) in WHEELSETS.items()}  # sx = −1 → +b
-    origin = {"car_body": (0.0, 0.0, h.car)}
-    for t in (1, 2):
-        origin[TRUCK_BODY[t]] = (truck_x[t], 0.0, h.truck)
-    for j in WHEELSETS:
-        origin[f"wheelset_{j}"] = origin[f"wheelset_{j}_axle"] = (wheel_x[j], 0.0, h.axle)
-
-    sites: dict[str, list[tuple[str, tuple[float, float, float]]]] = {b: [] for b in origin}
-    tendons: list[tuple[str, str, float, float, float, str, str]] = []  # name cls k c L0 s1 s2
-
-    def site(body: str, name: str, world: tuple[float, float, float]) -> str:
-        o = origin[body]
-        sites[body].append((name, (world[0] - o[0], world[1] - o[1], world[2] - o[2])))
-        return name
-
-    # Vertical elements carry the static load when gravity is on. Their two sites are put at
-    # the centre-of-gravity levels of the bodies they join (truck CG / car CG for the secondary,
-    # axle centre / truck CG for the primary), on the vertical line through the attachment
-    # point (x, y): a vertical force's moment does not depend on where along its line it acts,
-    # and at these heights a body's pitch or roll moves its site only along the line, so a
-    # preload adds no geometric stiffness (a short compressed strut of length s would add
-    # −F/s of lateral stiffness and, with the paper's numbers, tip the car over in roll).
-    L_sv = h.car - h.truck  # = hts + hcs
-    L_pz = h.truck - h.axle  # = hwp + |htp|
-    # Tendon force = −k(L − L0); a compressive static force F needs L0 = L + F/k.
-    L0_sv = L_sv + f_sec / v.ksz
-    L0_pz = L_pz + f_pri / v.kpz
-
-    def horizontal(name: str, cls: str, k: float, c: float, point: tuple[float, float, float],
-                   axis: int, body_a: str, role_a: str, body_b: str, role_b: str) -> None:
-        """A horizontal element as two antiparallel half tendons ``name_a``, ``name_b``.
-
-        Half a runs from body_a's site at P − (s/2)·axis to body_b's at P + (s/2)·axis, half b
-        the other way round, each with k/2 and c/2. Their linear forces add up to the element;
-        the second-order length change of one tendon under motion across its axis (Δ²/2s)
-        pulls one way in half a and the other way in half b, so the pair keeps only the
-        geometric terms an ideal zero-length spring would have (no dependence on s).
-        """
-        for half, sgn in (("a", -1.0), ("b", +1.0)):
-            pa = list(point)
-            pb = list(point)
-            pa[axis] += sgn * e / 2
-            pb[axis] -= sgn * e / 2
-            sa = site(body_a, f"{name}_{half}_{role_a}", tuple(pa))
-            sb = site(body_b, f"{name}_{half}_{role_b}", tuple(pb))
-            tendons.append((f"{name}_{half}", cls, k / 2, c / 2, e, sa, sb))
-
-    # Car body reference sites: centre and the Equation-23 passenger points (front +x, right −y).
-    site("car_body", "car_center", origin["car_body"])
-    for tag, sx, sy in (("fr", 1, 1), ("fl", 1, -1), ("rr", -1, 1), ("rl", -1, -1)):
-        site("car_body", f"passenger_{tag}", (sx * pas.xd, -sy * pas.yd, h.car + pas.zd))
-    for t in (1, 2):
-        site(TRUCK_BODY[t], f"{TRUCK_BODY[t]}_center", origin[TRUCK_BODY[t]])
-
-    # Secondary suspension, at (±l, ±ds): vertical, then longitudinal and lateral in the
-    # secondary plane (hcs below the car CG, hts above the truck CG).
-    mr_sites = {}
-    for t in (1, 2):
-        truck = TRUCK_BODY[t]
-        for side, sy in SIDES:
-            tag = f"{TRUCK_TAG[t]}{side}"
-            x, y = truck_x[t], -sy * v.ds
-            s_t = site(truck, f"secondary_vertical_{tag}_truck", (x, y, h.truck))
-            s_c = site("car_body", f"secondary_vertical_{tag}_car", (x, y, h.car))
-            tendons.append((f"secondary_vertical_{tag}", "secondary", v.ksz, csz, L0_sv, s_t, s_c))
-            mr_sites[tag] = (s_t, s_c)
-    for t in (1, 2):
-        truck = TRUCK_BODY[t]
-        for side, sy in SIDES:
-            tag = f"{TRUCK_TAG[t]}{side}"
-            point = (truck_x[t], -sy * v.ds, h.secondary)
-            horizontal(f"secondary_longitudinal_{tag}", "secondary", v.ksx, v.csx, point, 0,
-                       truck, "truck", "car_body", "car")
-            horizontal(f"secondary_lateral_{tag}", "secondary", v.ksy, v.csy, point, 1,
-                       truck, "truck", "car_body", "car")
-    # Primary suspension at each wheel (±b, ±dp): vertical from the axle box (on the rolling
-    # axle) to the truck; longitudinal and lateral in the primary plane (|htp| below the truck
-    # CG, hwp above the axle) to the wheelset guidance body, which does not roll.
-    for j, (t, _sx) in WHEELSETS.items():
-        truck = TRUCK_BODY[t]
-        for side, sy in SIDES:
-            tag = f"{j}{side}"
-            x, y = wheel_x[j], -sy * v.dp
-            s_a = site(f"wheelset_{j}_axle", f"primary_vertical_{tag}_axlebox", (x, y, h.axle))
-            s_t = site(truck, f"primary_vertical_{tag}_truck", (x, y, h.truck))
-            tendons.append((f"primary_vertical_{tag}", "primary", v.kpz, v.cpz, L0_pz, s_a, s_t))
-            point = (x, y, h.primary)
-            horizontal(f"primary_longitudinal_{tag}", "primary", v.kpx, v.cpx, point, 0,
-                       truck, "truck", f"wheelset_{j}", "guide")
-            horizontal(f"primary_lateral_{tag}", "primary", v.kpy, v.cpy, point, 1,
-                       truck, "truck", f"wheelset_{j}", "guide")
-
-    def site_lines(body: str, indent: str) -> None:
-        for name, pos in sites[body]:
-            w(f'{indent}<site name="{name}" pos="{_v(*pos)}"/>')
-
-    lines: list[str] = []
-    w = lines.append
-
-    w('<mujoco model="liao_wang_2003">')
-    w("  <!-- Generated by railmr_mj.sim.mujoco.builder from the parameters (railmr_mj/model/data/")
-    w("       liao_wang_2003.toml): do not edit; python -m railmr_mj.sim.mujoco.builder rewrites it. -->")
-    w('  <compiler angle="radian" autolimits="true"/>')
-    g_vec = _v(0.0, 0.0, -GRAVITY) if gravity else "0 0 0"
-    w("  <!-- RK4: implicit integrators drop the cross-tree damping of the tendons (NOTES). -->")
-    w(f'  <option timestep="{_f(TIMESTEP)}" integrator="RK4" gravity="{g_vec}">')
-    w('    <flag contact="disable"/>')
-    w("  </option>")
-    w("  <visual>")
-    w('    <global azimuth="-130" elevation="-20"/>')
-    w('    <map znear="0.01"/>')
-    w("  </visual>")
-    w("  <default>")
-    w('    <geom contype="0" conaffinity="0" group="1"/>')
-    w(f'    <site size="{_f(site_r)}" group="3"/>')
-    w(f'    <tendon width="{_f(ten_w)}"/>')
-    for cls, rgba in (("secondary", "0.2 0.6 1 1"), ("primary", "1 0.6 0.1 1"),
-                      ("mr", "0.9 0.1 0.1 1")):
-        w(f'    <default class="{cls}">')
-        w(f'      <tendon rgba="{rgba}"/>')
-        w("    </default>")
-    w("  </default>")
-    w("  <asset>")
-    w('    <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.3 0.35" '
-      'rgb2="0.2 0.25 0.3" width="512" height="512"/>')
-    w('    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>')
-    w('    <material name="car" rgba="0.75 0.78 0.82 0.35"/>')
-    w('    <material name="truck" rgba="0.25 0.25 0.28 0.6"/>')
-    w('    <material name="wheel" rgba="0.55 0.55 0.6 1"/>')
-    w('    <material name="rail" rgba="0.6 0.6 0.65 1"/>')
-    w("  </asset>")
-    w("  <worldbody>")
-    w(f'    <light pos="0 0 {_f(4 * h.car)}" dir="0 0 -1" directional="true"/>')
-    span = 2 * (v.l + v.b) + 2 * geo.car_length
-    w(f'    <geom name="ground" type="plane" size="{_v(span, span, 0.1)}" material="grid"/>')
-    for side, sy in SIDES:
-        w(f'    <geom name="rail_{side}" type="box" pos="{_v(0, -sy * v.a, -axle_r / 2)}" '
-          f'size="{_v(span / 2, axle_r / 2, axle_r / 2)}" material="rail"/>')
-
-    # ---- car body ---------------------------------------------------------------------------
-    w(f'    <body name="car_body" pos="{_v(*origin["car_body"])}">')
-    w("      <!-- qpos order [z, phi, theta] = SPEC's [zc, phic, thetac] -->")
-    w('      <joint name="car_z" type="slide" axis="0 0 1"/>')
-    w('      <joint name="car_pitch" type="hinge" axis="0 1 0"/>')
-    w('      <joint name="car_roll" type="hinge" axis="-1 0 0"/>')
-    w("      <!-- diaginertia = [Icx, Icy, Icz]; yaw is no DOF, so Icz (not a parameter) is "
-      "set to Icx + Icy -->")
-    w(f'      <inertial pos="0 0 0" mass="{_f(v.mc)}" '
-      f'diaginertia="{_v(v.Icx, v.Icy, v.Icx + v.Icy)}"/>')
-    w(f'      <geom name="car_box" type="box" pos="{_v(0, 0, -v.hcs + geo.car_height / 2)}" '
-      f'size="{_v(geo.car_length / 2, geo.car_width / 2, geo.car_height / 2)}" material="car"/>')
-    site_lines("car_body", "      ")
-    w("    </body>")
-
-    # ---- trucks -----------------------------------------------------------------------------
-    for t in (1, 2):
-        name = TRUCK_BODY[t]
-        w(f'    <body name="{name}" pos="{_v(*origin[name])}">')
-        w(f'      <joint name="{name}_z" type="slide" axis="0 0 1"/>')
-        w(f'      <joint name="{name}_pitch" type="hinge" axis="0 1 0"/>')
-        w(f'      <joint name="{name}_roll" type="hinge" axis="-1 0 0"/>')
-        w("      <!-- diaginertia = [Itx, Ity, Itz]; Itz (not a parameter, no yaw DOF) = "
-          "Itx + Ity -->")
-        w(f'      <inertial pos="0 0 0" mass="{_f(v.mt)}" '
-          f'diaginertia="{_v(v.Itx, v.Ity, v.Itx + v.Ity)}"/>')
-        w(f'      <geom name="{name}_box" type="box" '
-          f'size="{_v(geo.truck_length / 2, geo.truck_width / 2, geo.truck_height / 2)}" '
-          f'material="truck"/>')
-        site_lines(name, "      ")
-        w("    </body>")
-
-    # ---- wheelsets (prescribed by the engine) ----------------------------------------------
-    w("    <!-- Wheelsets follow the rails: the engine writes their joints' qpos and qvel every")
-    w("         step (railmr_mj.sim.mujoco.model.set_wheelsets). Joints, not mocap bodies, so the")
-    w("         dampers see the wheelset velocity. The huge armature keeps the suspension forces")
-    w("         from moving them within a step; gravcomp cancels their own weight. -->")
-    mw = WHEELSET_PLACEHOLDER_MASS
-    for j in WHEELSETS:
-        w(f'    <body name="wheelset_{j}" pos="{_v(*origin[f"wheelset_{j}"])}" gravcomp="1">')
-        w(f'      <joint name="wheelset_{j}_z" type="slide" axis="0 0 1" '
-          f'armature="{_f(WHEELSET_ARMATURE)}"/>')
-        w(f'      <inertial pos="0 0 0" mass="{_f(mw)}" diaginertia="{_v(mw, mw, mw)}"/>')
-        site_lines(f"wheelset_{j}", "      ")
-        w(f'      <body name="wheelset_{j}_axle" gravcomp="1">')
-        w(f'        <joint name="wheelset_{j}_roll" type="hinge" axis="-1 0 0" '
-          f'armature="{_f(WHEELSET_ARMATURE)}"/>')
-        w(f'        <inertial pos="0 0 0" mass="{_f(mw)}" diaginertia="{_v(mw, mw, mw)}"/>')
-        w(f'        <geom name="wheelset_{j}_axle_geom" type="cylinder" '
-          f'fromto="{_v(0, -v.a, 0, 0, v.a, 0)}" size="{_f(axle_r)}" material="wheel"/>')
-        for side, sy in SIDES:
-            w(f'        <geom name="wheel_{j}{side}" type="cylinder" '
-              f'fromto="{_v(0, -sy * (v.a - wheel_w / 2), 0, 0, -sy * (v.a + wheel_w / 2), 0)}" '
-              f'size="{_f(geo.wheel_radius)}" material="wheel"/>')
-        site_lines(f"wheelset_{j}_axle", "        ")
-        w("      </body>")
-        w("    </body>")
-    w("  </worldbody>")
-
-    # ---- tendons ----------------------------------------------------------------------------
-    w("  <!-- One spatial tendon per vertical spring-damper of SPEC section 1, two antiparallel")
-    w("       half tendons (_a, _b) per horizontal one. springlength = site distance (zero rest")
-    w("       force) or, with gravity on, the vertical ones preloaded to carry the weight. -->")
-    w("  <tendon>")
-    for name, cls, k, c, L0, s1, s2 in tendons:
-        w(f'    <spatial name="{name}" class="{cls}" stiffness="{_f(k)}" damping="{_f(c)}" '
-          f'springlength="{_f(L0)}">')
-        w(f'      <site site="{s1}"/><site site="{s2}"/>')
-        w("    </spatial>")
-    w("    <!-- MR damper lines of action (the secondary vertical springs' sites); the force")
-    w("         comes from the motors below, so no stiffness or damping here. -->")
-    for d in DAMPERS:
-        s1, s2 = mr_sites[d]
-        w(f'    <spatial name="mr_damper_{d}" class="mr" springlength="{_f(L_sv)}">')
-        w(f'      <site site="{s1}"/><site site="{s2}"/>')
-        w("    </spatial>")
-    w("  </tendon>")
-
-    # ---- actuators --------------------------------------------------------------------------
-    w("  <!-- ctrl = MR damper force pushing the two ends apart = force on the car body, upward")
-    w("       (analytic u). Present in both configurations; ctrl stays 0 in 'passive'. -->")
-    w("  <actuator>")
-    for d in DAMPERS:
-        w(f'    <motor name="mr_{d}" tendon="mr_damper_{d}" gear="1"/>')
-    w("  </actuator>")
-
-    # ---- sensors ----------------------------------------------------------------------------
-    w("  <!-- World-frame accelerations (proper acceleration a - g when gravity is on). -->")
-    w("  <sensor>")
-    w('    <framelinacc name="acc_car" objtype="site" objname="car_center"/>')
-    for tag in ("fr", "fl", "rr", "rl"):
-        w(f'    <framelinacc name="acc_{tag}" objtype="site" objname="passenger_{tag}"/>')
-    w('    <framelinacc name="acc_truck_leading" objtype="site" objname="truck_leading_center"/>')
-    w('    <framelinacc name="acc_truck_trailing" objtype="site" objname="truck_trailing_center"/>')
-    w('    <frameangacc name="angacc_car" objtype="site" objname="car_center"/>')
-    w('    <frameangacc name="angacc_truck_leading" objtype="site" '
-      'objname="truck_leading_center"/>')
-    w('    <frameangacc name="angacc_truck_trailing" objtype="site" '
-      'objname="truck_trailing_center"/>')
-    w("  </sensor>")
-    w("</mujoco>")
-    return "\n".join(lines) + "\n"
+    return build_spec(params, config, gravity, wheelset_input).to_xml()
 
 
 def write_paper_mjcf(path: str | Path = PAPER_MJCF) -> Path:
@@ -408,11 +552,12 @@ def write_paper_mjcf(path: str | Path = PAPER_MJCF) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m railmr_mj.sim.mujoco.builder [PATH]``: write the paper vehicle's MJCF."""
     argv = sys.argv[1:] if argv is None else argv
     if argv:
         target = Path(argv[0])
     else:
-        # The repository's mjcf/ directory (this file lives in <repo>/railmr_mj/).
+        # The repository's mjcf/ directory (this file is <repo>/railmr_mj/sim/mujoco/builder.py).
         target = Path(__file__).resolve().parents[3] / PAPER_MJCF
     out = write_paper_mjcf(target)
     print(f"wrote {out}")
