@@ -12,11 +12,26 @@ import re
 import numpy as np
 import pytest
 
+from controllers.comfort_lqg import ComfortLQGController, comfort_gain
+from controllers.lqg import LQGController
+from controllers.registry import CONTROL_DT
 from railmr_mj.analysis import metrics as mt
+from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import default_params
-from railmr_mj.model.track import random_track_for_run
+from railmr_mj.model.track import periodic_profile, random_track_for_run
+from railmr_mj.reproduction import claims, paper_table3
+from railmr_mj.reproduction import reproduce as rp
+from railmr_mj.reproduction.claims import random_claims
+from railmr_mj.reproduction.investigation import (
+    InitialEstimate,
+    OracleLQG,
+    calibrated_level_spectral,
+    true_initial_state,
+    wheelset_readings,
+)
 from railmr_mj.reproduction.reproduce import ROWS, TARGET_VERTICAL, Settings, reproduce
 from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.vocabulary import TABLE3_KEYS
 
 TINY = Settings(seeds=(1,), duration=3.0, periodic_duration=2.0, sweep_levels=(1.0,),
                 sweep_duration=3.0)
@@ -51,7 +66,7 @@ def test_table3_json_shape(tiny):
     assert set(t3["spread"]) == set(t3["rms"])
     for block in ("rms", "paper", "spread"):
         for row, cells in t3[block].items():
-            assert list(cells) == list(mt.TABLE3_KEYS), (block, row)
+            assert list(cells) == list(TABLE3_KEYS), (block, row)
             assert all(np.isfinite(v) for v in cells.values())
     assert t3["paper"]["passive"]["vertical"] == pytest.approx(6.9e-3)
     assert {k: result[k] for k in ("rms", "paper", "spread")} == t3
@@ -108,10 +123,6 @@ def test_report_periodic_units_and_new_sections(tiny):
 
 
 def test_paper_numbers_have_one_source():
-    from controllers.registry import CONTROL_DT
-    from railmr_mj.reproduction import claims, paper_table3
-    from railmr_mj.reproduction import reproduce as rp
-
     assert rp.TARGET_VERTICAL == paper_table3.PAPER_RMS["passive"]["vertical"] == 6.9e-3
     assert claims.PAPER_RMS is paper_table3.PAPER_RMS
     assert rp.CONTROL_DT == CONTROL_DT
@@ -123,7 +134,7 @@ def _synthetic(row_seeds, ref_seeds):
     """rms/per_seed dicts with every reference row equal to ``ref_seeds`` (lists of scalars:
     the same value for all 7 quantities, except where a dict is given)."""
     def rows(vals):
-        return [v if isinstance(v, dict) else dict.fromkeys(mt.TABLE3_KEYS, v) for v in vals]
+        return [v if isinstance(v, dict) else dict.fromkeys(TABLE3_KEYS, v) for v in vals]
     per_seed = {"semiactive": rows(row_seeds)}
     for ref in ("passive", "passive_off", "passive_on"):
         per_seed[ref] = rows(ref_seeds)
@@ -132,13 +143,11 @@ def _synthetic(row_seeds, ref_seeds):
 
 
 def test_below_claim_needs_every_seed():
-    from railmr_mj.reproduction.claims import random_claims
-
     # Mean lower in all 7 quantities, but vertical is higher in seed 2: FAIL, naming vertical.
-    seed2 = dict.fromkeys(mt.TABLE3_KEYS, 0.5)
+    seed2 = dict.fromkeys(TABLE3_KEYS, 0.5)
     seed2["vertical"] = 1.1
     rms, per_seed = _synthetic([0.2, seed2], [1.0, 1.0])
-    assert all(rms["semiactive"][k] < rms["passive"][k] for k in mt.TABLE3_KEYS)
+    assert all(rms["semiactive"][k] < rms["passive"][k] for k in TABLE3_KEYS)
     below = [c for c in random_claims(rms, per_seed) if c["id"].startswith("random-semiactive-below")]
     assert len(below) == 3
     for c in below:
@@ -149,8 +158,6 @@ def test_below_claim_needs_every_seed():
 
 
 def test_below_claim_passes_when_lower_in_every_seed():
-    from railmr_mj.reproduction.claims import random_claims
-
     rms, per_seed = _synthetic([0.9, 0.5], [1.0, 0.6])
     for c in random_claims(rms, per_seed):
         if c["id"].startswith("random-semiactive-below"):
@@ -159,12 +166,10 @@ def test_below_claim_passes_when_lower_in_every_seed():
 
 
 def test_below_claim_fails_on_mean_even_if_most_seeds_lower():
-    from railmr_mj.reproduction.claims import random_claims
-
     # Lower in 2 of 3 seeds but much higher in the third: the mean is not lower.
     rms, per_seed = _synthetic([0.9, 0.9, 3.0], [1.0, 1.0, 1.0])
     c = random_claims(rms, per_seed)[0]
-    assert c["status"] == "FAIL" and set(c["numbers"]["failed"]) == set(mt.TABLE3_KEYS)
+    assert c["status"] == "FAIL" and set(c["numbers"]["failed"]) == set(TABLE3_KEYS)
     assert "mean not lower" in c["evidence"]
 
 
@@ -214,15 +219,12 @@ def test_passive_on_dissipates(short_runs):
 def test_rms_table_matches_result(short_runs):
     _, runs = short_runs
     ours, theirs = mt.rms_table(runs["passive"], 1.0), runs["passive"].rms(1.0)
-    assert ours == pytest.approx({k: theirs[k] for k in mt.TABLE3_KEYS})
+    assert ours == pytest.approx({k: theirs[k] for k in TABLE3_KEYS})
 
 
 # --- diagnostics ----------------------------------------------------------------------------
 
 def test_oracle_shadow_is_exact():
-    from controllers.lqg import LQGController
-    from railmr_mj.reproduction.investigation import OracleLQG
-
     p = default_params()
     prof = random_track_for_run("fra6", 1.0, p.vehicle, seed=1, level=0.04)
     oc = OracleLQG(LQGController, p, prof, 1.0, 5e-4)
@@ -240,8 +242,6 @@ def test_oracle_shadow_is_exact():
 
 
 def test_spectral_calibration_matches_time_domain():
-    from railmr_mj.reproduction.investigation import calibrated_level_spectral
-
     p = default_params()
     level = calibrated_level_spectral(p)
     vals = []
@@ -252,9 +252,6 @@ def test_spectral_calibration_matches_time_domain():
 
 
 def test_comfort_controller_stabilises_and_runs():
-    from controllers.comfort_lqg import ComfortLQGController, comfort_gain
-    from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
-
     p = default_params()
     ss = state_space(build_matrices(p, "mr"))
     K = comfort_gain(ss, passenger_matrix(p))
@@ -267,10 +264,6 @@ def test_comfort_controller_stabilises_and_runs():
 
 def test_initial_estimate_wrapper_equals_estimator_started_at_x0():
     """InitialEstimate (public API, by linearity) = the same estimator started at x0."""
-    from controllers.lqg import LQGController
-    from railmr_mj.model.track import periodic_profile
-    from railmr_mj.reproduction.investigation import InitialEstimate, true_initial_state
-
     p = default_params()
     prof = periodic_profile(p.periodic_track)
     x0 = true_initial_state(p, prof)
@@ -285,8 +278,6 @@ def test_initial_estimate_wrapper_equals_estimator_started_at_x0():
 
 
 def test_wheelset_readings_calibrate_and_scale_by_dp_over_a():
-    from railmr_mj.reproduction.investigation import wheelset_readings
-
     p = default_params()
     wr = wheelset_readings(p)
     for v in wr.values():

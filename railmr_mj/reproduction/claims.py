@@ -1,4 +1,4 @@
-"""The paper's claims (SPEC §6), each checked against measured numbers: PASS / FAIL / REPORTED.
+"""The paper's claims (docs/model.md §6.2), each checked against measured numbers: PASS / FAIL / REPORTED.
 
 One job: turn the reproduction's measured tables into a list of claim records. Thresholds for
 the paper's words ("≈", "well below", "about 50 %") are fixed here and printed with each claim.
@@ -23,8 +23,9 @@ from typing import Mapping
 
 import numpy as np
 
-from railmr_mj.analysis.metrics import TABLE3_KEYS, reduction
+from railmr_mj.analysis.metrics import reduction
 from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS, paper_reduction
+from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "random_claims", "periodic_claims", "energy_claims",
            "figure4_claim", "summary", "APPROX", "WELL_BELOW", "HALF_BAND", "ROLL_SMALL",

@@ -1,7 +1,7 @@
 """Figure 4 of Liao & Wang (2003): the Equation 20 damper controller tracking a desired force.
 
 One damper is driven by the imposed deflection x = 0.02·sin(40t − π/3) m (Equation 21; the paper
-prints "2", read as centimetres, SPEC §5) and asked for f_d = 3600·sin(40t) N (Equation 22).
+prints "2", read as centimetres, docs/model.md §5.8) and asked for f_d = 3600·sin(40t) N (Equation 22).
 It is simulated three ways at once: Passive Off (0 V), Passive On (Vmax) and controlled
 (Equation 20 from the measured force at the control rate, voltage held between updates).
 

@@ -13,6 +13,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_NAMES, TABLE3_UNITS
+
 __all__ = ["figure4", "figure_psd_carbody", "figure_passenger", "figure_force_voltage",
            "figure_periodic_carbody", "figure_level_sweep", "figure_damper_range",
            "figure_estimator", "ROW_STYLE"]
@@ -26,11 +28,8 @@ ROW_STYLE = {
     "semiactive_kf": dict(color="tab:purple", lw=1.0, ls="--", label="Semiactive, correlated KF"),
     "semiactive_comfort": dict(color="tab:green", lw=1.2, ls="--", label="Semiactive, comfort LQG"),
 }
-UNITS = {"vertical": "m/s²", "pitch": "rad/s²", "roll": "rad/s²", "fr": "m/s²", "fl": "m/s²",
-         "rr": "m/s²", "rl": "m/s²"}
-NAMES = {"vertical": "car-body vertical z̈c", "pitch": "car-body pitch φ̈c",
-         "roll": "car-body roll θ̈c", "fr": "passenger point z̈fr", "fl": "passenger point z̈fl",
-         "rr": "passenger point z̈rr", "rl": "passenger point z̈rl"}
+UNITS = TABLE3_UNITS
+NAMES = TABLE3_NAMES
 
 
 def _new(nrows: int, ncols: int = 1, size=(8.0, 3.0)) -> tuple[Figure, np.ndarray]:
@@ -101,7 +100,7 @@ def figure_passenger(psds, results: Mapping, key: str, path: Path, window=(2.0, 
     a.grid(alpha=0.3, which="both")
     a.legend(fontsize=7, ncol=2)
     b = ax[1, 0]
-    col = ("fr", "fl", "rr", "rl").index(key)
+    col = PASSENGER_POINTS.index(key)
     for row, res in results.items():
         w = (res.t >= window[0]) & (res.t <= window[1])
         b.plot(res.t[w], res.passenger[w, col], **_style(row))

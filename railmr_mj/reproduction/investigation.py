@@ -36,9 +36,8 @@ import math
 import numpy as np
 import scipy.linalg
 
-from railmr_mj.analysis.metrics import TABLE3_KEYS
+from controllers.lqg import kalman_gain
 from railmr_mj.model.analytic import (
-    COORDINATES,
     StateSpace,
     build_matrices,
     passenger_matrix,
@@ -50,6 +49,7 @@ from railmr_mj.model.params import Params
 from railmr_mj.model.track import RailProfile, spectrum_psd, wheelset_inputs, wheelset_offsets
 from railmr_mj.reproduction.paper_table3 import PAPER_RMS, TARGET_VERTICAL
 from railmr_mj.sim.engines.analytic import discretize_foh
+from railmr_mj.vocabulary import COORDINATES, STATE_NAMES, TABLE3_KEYS
 
 __all__ = [
     "spectral_rms",
@@ -67,9 +67,6 @@ __all__ = [
     "estimator_time_constants",
     "wheelset_readings",
 ]
-
-STATE_NAMES = tuple(COORDINATES) + tuple(f"d{c}" for c in COORDINATES)
-
 
 # --------------------------------------------------------------------------------------------
 # Exact ensemble RMS (spectral integral)
@@ -390,8 +387,6 @@ def observability(params: Params, qf: float = 20.0, rf: float = 1.0) -> dict:
       measurements teach nothing about that state; 0 = it is known exactly.
     * ``posterior_ratio_paper``: the same ratio the paper's filter *believes* (H w ignored).
     """
-    from controllers.lqg import kalman_gain
-
     ss = state_space(build_matrices(params, "mr"))
     GQG = ss.G @ (qf * np.eye(16)) @ ss.G.T
     Pprior = scipy.linalg.solve_continuous_lyapunov(ss.A, -GQG)

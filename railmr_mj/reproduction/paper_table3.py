@@ -1,4 +1,4 @@
-"""The paper's published numbers: Table 3 of Liao & Wang (2003) (SPEC §6), in SI units.
+"""The paper's published numbers: Table 3 of Liao & Wang (2003) (docs/model.md §6.2), in SI units.
 
 One job: hold the paper's numbers in ONE place. Everything else (the calibration target of
 :mod:`railmr_mj.reproduction.reproduce`, the spectral level of :mod:`railmr_mj.reproduction.investigation`, the claims and
@@ -7,7 +7,8 @@ the report) derives from these tables. The paper prints the RMS values ×1e-3.
 
 from __future__ import annotations
 
-from railmr_mj.analysis.metrics import TABLE3_KEYS, reduction
+from railmr_mj.analysis.metrics import reduction
+from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "TARGET_VERTICAL", "paper_reduction"]
 

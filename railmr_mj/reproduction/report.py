@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from railmr_mj.analysis.metrics import TABLE3_KEYS, reduction
+from railmr_mj.analysis.metrics import reduction
 from railmr_mj.reproduction.claims import MODEL_PROPERTY
 from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS
+from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS, TABLE3_NAMES, TABLE3_UNITS
 
 __all__ = ["table3_markdown", "reductions_markdown", "report_markdown", "ROW_LABELS"]
 
@@ -19,11 +20,16 @@ ROW_LABELS = {
     "semiactive": "Semiactive (paper)", "semiactive_kf": "Semiactive, correlated KF",
     "semiactive_comfort": "Semiactive, comfort LQG",
 }
-QTY = {"vertical": "vertical z̈c (m/s²)", "pitch": "pitch φ̈c (rad/s²)", "roll": "roll θ̈c (rad/s²)",
-       "fr": "z̈fr (m/s²)", "fl": "z̈fl (m/s²)", "rr": "z̈rr (m/s²)", "rl": "z̈rl (m/s²)"}
+
+
+def _symbol(key: str) -> str:
+    """Short table label of a Table 3 quantity: "vertical z̈c", …, "z̈fr"."""
+    return f"z̈{key}" if key in PASSENGER_POINTS else TABLE3_NAMES[key].removeprefix("car-body ")
+
+
+QTY = {k: f"{_symbol(k)} ({TABLE3_UNITS[k]})" for k in TABLE3_KEYS}
 # The same labels for cells printed by _m (values ×1e3): the unit says 10⁻³.
-QTY_MILLI = {k: v.replace("(m/s²)", "(10⁻³ m/s²)").replace("(rad/s²)", "(10⁻³ rad/s²)")
-             for k, v in QTY.items()}
+QTY_MILLI = {k: f"{_symbol(k)} (10⁻³ {TABLE3_UNITS[k]})" for k in TABLE3_KEYS}
 PAPER4 = ("passive", "passive_off", "passive_on", "semiactive")
 
 

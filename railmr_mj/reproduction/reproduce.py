@@ -34,16 +34,22 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.registry import CONTROL_DT
+from controllers.comfort_lqg import ComfortLQGController, comfort_gain
+from controllers.lqg import LQGController, lqr_gain, paper_weights
+from controllers.registry import CONTROL_DT, make_controller
 from railmr_mj.analysis import metrics as mt
+from railmr_mj.apps.manifest import manifest
+from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import Params, default_params
 from railmr_mj.model.track import periodic_profile, random_track_for_run
 from railmr_mj.reproduction import claims as cl
 from railmr_mj.reproduction import figures as fg
 from railmr_mj.reproduction import investigation as inv
+from railmr_mj.reproduction import report
 from railmr_mj.reproduction.damper_demo import figure4_demo
 from railmr_mj.reproduction.paper_table3 import TARGET_VERTICAL
 from railmr_mj.sim.scenario import Scenario, simulate
+from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["reproduce", "Settings", "QUICK", "FULL", "ROWS", "BEST_ROW", "TARGET_VERTICAL",
            "make_row_controller"]
@@ -89,8 +95,6 @@ BEST_ROW = "semiactive_comfort"
 
 def make_row_controller(name: str, params: Params):
     """Controller ``name`` from the registry at the control rate."""
-    from controllers.registry import make_controller
-
     return make_controller(name, params, dt=CONTROL_DT)
 
 
@@ -138,8 +142,8 @@ def _summary(res, params: Params, t_start: float) -> dict:
 
 def _psds(res, t_start: float) -> tuple[np.ndarray, dict]:
     sig = mt.signals(res, t_start)
-    f, pxx = mt.psd(np.column_stack([sig[k] for k in mt.TABLE3_KEYS]), res.dt)
-    return f, {k: pxx[:, i] for i, k in enumerate(mt.TABLE3_KEYS)}
+    f, pxx = mt.psd(np.column_stack([sig[k] for k in TABLE3_KEYS]), res.dt)
+    return f, {k: pxx[:, i] for i, k in enumerate(TABLE3_KEYS)}
 
 
 def _calibrate(params: Params, s: Settings, log) -> dict:
@@ -199,10 +203,6 @@ def _periodic(params: Params, s: Settings, engine: str, log) -> dict:
 
 def _investigate(params: Params, s: Settings, level: float, level_spectral: float, periodic: dict,
                 log) -> dict:
-    from controllers.comfort_lqg import ComfortLQGController, comfort_gain
-    from controllers.lqg import LQGController, lqr_gain, paper_weights
-    from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
-
     seed, dur, eng = s.seeds[0], s.sweep_duration, "analytic"
     ss = state_space(build_matrices(params, "mr"))
     K_paper = lqr_gain(ss, *paper_weights()[:2])
@@ -334,7 +334,7 @@ def _initial_estimate(params: Params, s: Settings, level: float, engine: str, pe
             c = inv.InitialEstimate(make_row_controller(ctrl, params), x0[inp])
             rms = mt.rms_table(_run(params, prof, dur, "controlled", None, engine, s.dt, controller=c),
                                s.t_start)
-            change = {k: 100.0 * (rms[k] / ref[k] - 1.0) for k in mt.TABLE3_KEYS}
+            change = {k: 100.0 * (rms[k] / ref[k] - 1.0) for k in TABLE3_KEYS}
             if inp == "periodic":
                 change["roll"] = None  # roll ≡ 0 up to round-off (z_r = z_l): no meaningful ratio
             out[inp][key] = {"rms_x0_zero": ref, "rms_x0_true": rms, "change_pct": change}
@@ -425,9 +425,6 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
         with ``id``, ``claim``, ``status`` PASS/FAIL/REPORTED, ``evidence``), ``calibration``,
         ``periodic`` (RMS per row), ``best_row``, ``best_vs_on`` (%), ``wall_time_s``.
     """
-    from railmr_mj.apps.manifest import manifest
-    from railmr_mj.reproduction import report
-
     t0 = time.perf_counter()
     s = settings or (QUICK if quick else FULL)
     params = params or default_params()
@@ -466,7 +463,7 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
                     for row, _, c in ROWS if c is not None and row != "semiactive"}
 
     best_vs_on = {k: mt.reduction(rnd["rms"][BEST_ROW][k], rnd["rms"]["passive_on"][k])
-                  for k in mt.TABLE3_KEYS}
+                  for k in TABLE3_KEYS}
     log("claims checked")
     figs = _figures(out, rnd, per, demo, invest) if s.figures else []
     log(f"{len(figs)} figures written")
