@@ -14,7 +14,7 @@ import pytest
 
 from controllers.comfort_lqg import ComfortLQGController, comfort_gain
 from controllers.lqg import LQGController
-from controllers.registry import CONTROL_DT
+from controllers.registry import CONTROL_DT, MODES, ModeEntry
 from railmr_mj.analysis import metrics as mt
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import default_params
@@ -29,7 +29,8 @@ from railmr_mj.reproduction.investigation import (
     true_initial_state,
     wheelset_readings,
 )
-from railmr_mj.reproduction.reproduce import ROWS, TARGET_VERTICAL, Settings, reproduce
+from railmr_mj.reproduction.reproduce import TARGET_VERTICAL, Settings, reproduce
+from railmr_mj.reproduction.rows import controlled_rows, row_keys, row_label, row_style
 from railmr_mj.sim.scenario import Scenario, simulate
 from railmr_mj.vocabulary import TABLE3_KEYS
 
@@ -60,7 +61,7 @@ def test_table3_json_shape(tiny):
     out, result = tiny
     t3 = json.loads((out / "table3.json").read_text())
     assert set(t3) == {"rms", "paper", "spread"}
-    rows = [r[0] for r in ROWS]
+    rows = list(row_keys())
     assert list(t3["rms"]) == rows
     assert set(t3["paper"]) == {"passive", "passive_off", "passive_on", "semiactive"}
     assert set(t3["spread"]) == set(t3["rms"])
@@ -126,6 +127,20 @@ def test_paper_numbers_have_one_source():
     assert rp.TARGET_VERTICAL == paper_table3.PAPER_RMS["passive"]["vertical"] == 6.9e-3
     assert claims.PAPER_RMS is paper_table3.PAPER_RMS
     assert rp.CONTROL_DT == CONTROL_DT
+
+
+def test_rows_come_from_the_registry(monkeypatch):
+    assert row_keys() == ("passive", "passive_off", "passive_on", "semiactive", "semiactive_kf",
+                          "semiactive_comfort")
+    assert row_label("passive_on") == MODES["passive-on"].label
+    assert row_style("semiactive") == {**MODES["semiactive"].style, "label": MODES["semiactive"].label}
+    new = ModeEntry("semiactive-test", "a test row", "Test row", dict(color="k", lw=2.0),
+                    factory=MODES["semiactive"].factory, reproduction=True)
+    monkeypatch.setitem(MODES, new.name, new)
+    assert row_keys()[-1] == controlled_rows()[-1] == "semiactive_test"
+    assert row_label("semiactive_test") == "Test row"
+    assert row_style("semiactive_test") == dict(color="k", lw=2.0, label="Test row")
+    assert row_label("true-state LQG (paper weights)") == "true-state LQG (paper weights)"
 
 
 # --- claims: paired significance ------------------------------------------------------------

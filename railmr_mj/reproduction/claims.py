@@ -25,6 +25,7 @@ import numpy as np
 
 from railmr_mj.analysis.metrics import reduction
 from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS, paper_reduction
+from railmr_mj.reproduction.rows import row_label
 from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "random_claims", "periodic_claims", "energy_claims",
@@ -38,8 +39,6 @@ APPROX = 0.15  # "≈": within ±15 %
 WELL_BELOW = 30.0  # "well below": at least 30 % lower (the paper's Off-vs-Passive roll: 78 %)
 HALF_BAND = (35.0, 65.0)  # "about 50 %": a reduction between 35 and 65 %
 ROLL_SMALL = 1e-3  # "roll small": roll RMS below 1e-3 × pitch RMS (both rad/s²)
-
-LABELS = {"passive": "Passive", "passive_off": "Passive Off", "passive_on": "Passive On"}
 
 
 def _fmt(v: float) -> str:
@@ -92,9 +91,9 @@ def random_claims(rms: Mapping[str, Mapping[str, float]], per_seed: Mapping[str,
                    "failed the paired test (mean lower and lower in every seed): "
                    + ", ".join(f"{k} ({', '.join(v)})" for k, v in failed.items()))
         out.append(_claim(f"random-{row}-below-{ref}",
-                          f"random input: {row} below {LABELS[ref]} in all 7 quantities "
+                          f"random input: {row} below {row_label(ref)} in all 7 quantities "
                           f"(mean and every seed, paired)",
-                          ok, "reduction vs " + LABELS[ref] + ": " + ev + ". " + verdict,
+                          ok, "reduction vs " + row_label(ref) + ": " + ev + ". " + verdict,
                           reductions=red, wins=wins, seeds=n, failed=list(failed)))
     red = reduction(rms["passive_off"]["roll"], rms["passive"]["roll"])
     out.append(_claim("random-off-roll", "random input: Passive Off roll well below Passive roll "

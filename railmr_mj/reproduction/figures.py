@@ -13,21 +13,14 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from railmr_mj.reproduction.rows import row_keys, row_style
 from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_NAMES, TABLE3_UNITS
 
 __all__ = ["figure4", "figure_psd_carbody", "figure_passenger", "figure_force_voltage",
            "figure_periodic_carbody", "figure_level_sweep", "figure_damper_range",
-           "figure_estimator", "ROW_STYLE"]
+           "figure_estimator"]
 
 DPI = 110
-ROW_STYLE = {
-    "passive": dict(color="0.35", lw=1.2, label="Passive"),
-    "passive_off": dict(color="tab:blue", lw=1.0, label="Passive Off (0 V)"),
-    "passive_on": dict(color="tab:orange", lw=1.0, label="Passive On (12 V)"),
-    "semiactive": dict(color="tab:red", lw=1.2, label="Semiactive (paper LQG)"),
-    "semiactive_kf": dict(color="tab:purple", lw=1.0, ls="--", label="Semiactive, correlated KF"),
-    "semiactive_comfort": dict(color="tab:green", lw=1.2, ls="--", label="Semiactive, comfort LQG"),
-}
 UNITS = TABLE3_UNITS
 NAMES = TABLE3_NAMES
 
@@ -46,8 +39,7 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _style(row: str) -> dict:
-    return dict(ROW_STYLE.get(row, dict(lw=1.0, label=row)))
+_style = row_style  # registry style and label of a row (controllers/registry.py)
 
 
 def figure4(demo: Mapping, path: Path) -> Path:
@@ -56,7 +48,7 @@ def figure4(demo: Mapping, path: Path) -> Path:
     t = demo["t"]
     a = ax[0, 0]
     a.plot(t, demo["f_desired"], color="k", lw=1.6, label="desired f_d = 3600 sin(40t)")
-    for case, style in (("passive_off", ROW_STYLE["passive_off"]), ("passive_on", ROW_STYLE["passive_on"]),
+    for case, style in (("passive_off", _style("passive_off")), ("passive_on", _style("passive_on")),
                         ("controlled", dict(color="tab:red", lw=1.0, label="controlled (Eq. 20)"))):
         err = demo["rms_error"][case]
         a.plot(t, demo["force"][case], **{**style, "label": f"{style['label']} — RMS error {err:.0f} N"})
@@ -157,12 +149,13 @@ def figure_level_sweep(sweep: Mapping, path: Path) -> Path:
     ``sweep``: {"levels": [multiples of the calibrated level], "rms": {row: [{key: RMS}, …]}}.
     """
     lv = np.asarray(sweep["levels"], float)
+    rows = set(row_keys())  # the Table 3 rows; the other entries (true-state runs) are dotted
     fig, ax = _new(1, 3, size=(12.0, 3.4))
     for i, key in enumerate(("vertical", "pitch", "roll")):
         a = ax[0, i]
         for row, vals in sweep["rms"].items():
             y = np.array([v[key] for v in vals]) / lv
-            style = _style(row) if row in ROW_STYLE else dict(color="k", ls=":", lw=1.2, label=row)
+            style = _style(row) if row in rows else dict(color="k", ls=":", lw=1.2, label=row)
             a.semilogx(lv, y * 1e3, marker="o", ms=3, **style)
         a.set(xlabel="track level (× calibrated)", ylabel=f"RMS / level (1e-3 {UNITS[key]})",
               title=NAMES[key])

@@ -10,7 +10,7 @@ from __future__ import annotations
 from railmr_mj.analysis.metrics import reduction
 from railmr_mj.vocabulary import TABLE3_KEYS
 
-__all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "TARGET_VERTICAL", "paper_reduction"]
+__all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "PAPER_ROWS", "TARGET_VERTICAL", "paper_reduction"]
 
 # Table 3: car-body RMS accelerations, random input (m/s², rad/s²).
 PAPER_RMS: dict[str, dict[str, float]] = {
@@ -19,6 +19,9 @@ PAPER_RMS: dict[str, dict[str, float]] = {
     "passive_on": dict(zip(TABLE3_KEYS, (3.1e-3, 0.566e-3, 0.388e-3, 5.0e-3, 5.0e-3, 5.9e-3, 5.9e-3))),
     "semiactive": dict(zip(TABLE3_KEYS, (2.2e-3, 0.336e-3, 0.167e-3, 3.0e-3, 3.0e-3, 3.9e-3, 3.9e-3))),
 }
+
+PAPER_ROWS: tuple[str, ...] = tuple(PAPER_RMS)
+"""The four rows the paper reports (Passive, Passive Off, Passive On, Semiactive)."""
 
 # The paper's printed reductions (%) of Semiactive against each configuration (Table 3).
 PAPER_REDUCTIONS: dict[str, dict[str, float]] = {

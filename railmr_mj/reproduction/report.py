@@ -10,16 +10,11 @@ from typing import Mapping
 
 from railmr_mj.analysis.metrics import reduction
 from railmr_mj.reproduction.claims import MODEL_PROPERTY
-from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS
+from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_ROWS, PAPER_RMS
+from railmr_mj.reproduction.rows import row_label
 from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS, TABLE3_NAMES, TABLE3_UNITS
 
-__all__ = ["table3_markdown", "reductions_markdown", "report_markdown", "ROW_LABELS"]
-
-ROW_LABELS = {
-    "passive": "Passive", "passive_off": "Passive Off", "passive_on": "Passive On",
-    "semiactive": "Semiactive (paper)", "semiactive_kf": "Semiactive, correlated KF",
-    "semiactive_comfort": "Semiactive, comfort LQG",
-}
+__all__ = ["table3_markdown", "reductions_markdown", "report_markdown"]
 
 
 def _symbol(key: str) -> str:
@@ -30,11 +25,8 @@ def _symbol(key: str) -> str:
 QTY = {k: f"{_symbol(k)} ({TABLE3_UNITS[k]})" for k in TABLE3_KEYS}
 # The same labels for cells printed by _m (values ×1e3): the unit says 10⁻³.
 QTY_MILLI = {k: f"{_symbol(k)} (10⁻³ {TABLE3_UNITS[k]})" for k in TABLE3_KEYS}
-PAPER4 = ("passive", "passive_off", "passive_on", "semiactive")
-
-
-def _label(row: str) -> str:
-    return ROW_LABELS.get(row, row)
+PAPER4 = PAPER_ROWS
+_label = row_label
 
 
 def _m(x: float | None, digits: int = 3) -> str:

@@ -36,7 +36,7 @@ import numpy as np
 
 from controllers.comfort_lqg import ComfortLQGController, comfort_gain
 from controllers.lqg import LQGController, lqr_gain, paper_weights
-from controllers.registry import CONTROL_DT, make_controller
+from controllers.registry import CONTROL_DT, ModeEntry
 from railmr_mj.analysis import metrics as mt
 from railmr_mj.apps.manifest import manifest
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
@@ -47,12 +47,19 @@ from railmr_mj.reproduction import figures as fg
 from railmr_mj.reproduction import investigation as inv
 from railmr_mj.reproduction import report
 from railmr_mj.reproduction.damper_demo import figure4_demo
-from railmr_mj.reproduction.paper_table3 import TARGET_VERTICAL
+from railmr_mj.reproduction.paper_table3 import PAPER_ROWS, TARGET_VERTICAL
+from railmr_mj.reproduction.rows import (
+    controlled_rows,
+    make_row_controller,
+    mode_of_row,
+    reproduction_rows,
+    row_keys,
+)
 from railmr_mj.sim.scenario import Scenario, simulate
 from railmr_mj.vocabulary import TABLE3_KEYS
 
-__all__ = ["reproduce", "Settings", "QUICK", "FULL", "ROWS", "BEST_ROW", "TARGET_VERTICAL",
-           "make_row_controller"]
+__all__ = ["reproduce", "Settings", "QUICK", "FULL", "PAPER_ROWS", "BEST_ROW", "TARGET_VERTICAL",
+           "make_row_controller", "reproduction_rows"]
 
 # TARGET_VERTICAL (m/s², the Passive car-body vertical RMS of Table 3: the calibration) comes
 # from paper_table3, the one place the paper's numbers are typed; CONTROL_DT (s) from the
@@ -80,22 +87,9 @@ QUICK = Settings(seeds=(1, 2), duration=8.0, periodic_duration=5.0, sweep_levels
 FULL = Settings(seeds=(1, 2, 3, 4, 5), duration=20.0, periodic_duration=10.0,
                 sweep_levels=(1.0, 2.0, 5.0, 10.0), sweep_duration=20.0)
 
-# (table key, Scenario mode, controller name in controllers.registry or None)
-ROWS: tuple[tuple[str, str, str | None], ...] = (
-    ("passive", "passive", None),
-    ("passive_off", "passive-off", None),
-    ("passive_on", "passive-on", None),
-    ("semiactive", "controlled", "semiactive"),
-    ("semiactive_kf", "controlled", "semiactive-kf"),
-    ("semiactive_comfort", "controlled", "semiactive-comfort"),
-)
-PAPER_ROWS = ("passive", "passive_off", "passive_on", "semiactive")
+# The rows of Table 3 are the registry's modes with reproduction=True (rows.reproduction_rows);
+# PAPER_ROWS (paper_table3) are the four the paper reports.
 BEST_ROW = "semiactive_comfort"
-
-
-def make_row_controller(name: str, params: Params):
-    """Controller ``name`` from the registry at the control rate."""
-    return make_controller(name, params, dt=CONTROL_DT)
 
 
 class _Log:
@@ -107,13 +101,17 @@ class _Log:
             print(f"[reproduce {time.perf_counter() - self.t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
 
-def _run(params: Params, profile, duration: float, mode: str, ctrl: str | None, engine: str,
-         dt: float, controller=None):
-    if controller is None and ctrl is not None:
-        controller = make_row_controller(ctrl, params)
+def _run(params: Params, profile, duration: float, engine: str, dt: float,
+         mode: str = "controlled", controller=None):
     sc = Scenario(params=params, profile=profile, duration=duration, mode=mode,
                   controller=controller, dt=dt)
     return simulate(sc, engine=engine)
+
+
+def _run_row(params: Params, entry: ModeEntry, profile, duration: float, engine: str, dt: float):
+    """One run of a Table 3 row: its registry mode, with a fresh controller if it has one."""
+    controller = make_row_controller(entry.name, params) if entry.factory is not None else None
+    return _run(params, profile, duration, engine, dt, entry.scenario_mode, controller)
 
 
 def _summary(res, params: Params, t_start: float) -> dict:
@@ -150,7 +148,7 @@ def _calibrate(params: Params, s: Settings, log) -> dict:
     rms1 = []
     for seed in s.seeds:
         prof = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=seed, level=1.0)
-        rms1.append(mt.rms_table(_run(params, prof, s.duration, "passive", None, "analytic", s.dt),
+        rms1.append(mt.rms_table(_run(params, prof, s.duration, "analytic", s.dt, "passive"),
                                  s.t_start)["vertical"])
     level = TARGET_VERTICAL / float(np.mean(rms1))
     spectral = inv.calibrated_level_spectral(params, TARGET_VERTICAL, s.spectrum)
@@ -162,13 +160,15 @@ def _calibrate(params: Params, s: Settings, log) -> dict:
 
 
 def _random_table(params: Params, s: Settings, level: float, engine: str, log) -> dict:
-    per_seed: dict[str, list] = {r[0]: [] for r in ROWS}
+    rows = reproduction_rows()
+    per_seed: dict[str, list] = {e.row: [] for e in rows}
     keep: dict[str, object] = {}
     psd_sum: dict[str, list] = {}
     for n, seed in enumerate(s.seeds):
         prof = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=seed, level=level)
-        for key, mode, ctrl in ROWS:
-            res = _run(params, prof, s.duration, mode, ctrl, engine, s.dt)
+        for e in rows:
+            key = e.row
+            res = _run_row(params, e, prof, s.duration, engine, s.dt)
             per_seed[key].append(_summary(res, params, s.t_start))
             f, p = _psds(res, s.t_start)
             if key in psd_sum:
@@ -177,7 +177,7 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log) -
                 psd_sum[key] = [f, p]
             if n == 0:
                 keep[key] = res
-        log(f"random seed {seed}: {len(ROWS)} rows done")
+        log(f"random seed {seed}: {len(rows)} rows done")
     psds = {k: (f, {q: v / len(s.seeds) for q, v in p.items()}) for k, (f, p) in psd_sum.items()}
     rms, spread = {}, {}
     for key in per_seed:
@@ -188,10 +188,10 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log) -
 def _periodic(params: Params, s: Settings, engine: str, log) -> dict:
     prof = periodic_profile(params.periodic_track)
     out, keep = {}, {}
-    for key, mode, ctrl in ROWS:
-        res = _run(params, prof, s.periodic_duration, mode, ctrl, engine, s.dt)
-        out[key] = _summary(res, params, s.t_start)
-        keep[key] = res
+    for e in reproduction_rows():
+        res = _run_row(params, e, prof, s.periodic_duration, engine, s.dt)
+        out[e.row] = _summary(res, params, s.t_start)
+        keep[e.row] = res
     log("periodic input: done")
     return {"summary": out, "rms": {k: v["rms"] for k, v in out.items()}, "results": keep,
             "profile": prof.description}
@@ -210,20 +210,18 @@ def _investigate(params: Params, s: Settings, level: float, level_spectral: floa
     out: dict = {"engine": eng, "seed": seed, "duration": dur}
 
     # Level sweep: Off / On / controllers / true-state LQG at multiples of the calibrated level.
-    sweep_rows = ("passive", "passive_off", "passive_on", "semiactive", "semiactive_kf",
-                  "semiactive_comfort")
+    sweep_rows = row_keys()
     sweep = {"levels": list(s.sweep_levels), "rms": {}, "summary": {}}
     base: dict = {}
     for m in s.sweep_levels:
         prof = random_track_for_run(s.spectrum, dur, params.vehicle, seed=seed, level=m * level)
         runs = {}
-        for key, mode, ctrl in ROWS:
-            if key in sweep_rows:
-                runs[key] = _run(params, prof, dur, mode, ctrl, eng, s.dt)
+        for e in reproduction_rows():
+            runs[e.row] = _run_row(params, e, prof, dur, eng, s.dt)
         for key, cls in (("true-state LQG (paper weights)", LQGController),
                          ("true-state LQG (comfort weights)", ComfortLQGController)):
             oc = inv.OracleLQG(cls, params, prof, dur, s.dt)
-            runs[key] = _run(params, prof, dur, "controlled", None, eng, s.dt, controller=oc)
+            runs[key] = _run(params, prof, dur, eng, s.dt, controller=oc)
         for key, res in runs.items():
             sm = _summary(res, params, s.t_start)
             sweep["rms"].setdefault(key, []).append(sm["rms"])
@@ -239,7 +237,7 @@ def _investigate(params: Params, s: Settings, level: float, level_spectral: floa
     tracks = {}
     for key, name in (("semiactive", "paper Kalman filter (Rf = I, H w ignored)"),
                       ("semiactive_kf", "correlated-noise Kalman filter")):
-        ctrl = make_row_controller(dict((r[0], r[2]) for r in ROWS)[key], params)
+        ctrl = make_row_controller(mode_of_row(key).name, params)
         tracks[name] = inv.estimator_tracking(runs[key], ctrl, s.t_start)
     out["estimator"] = {k: {"groups": v["groups"], "rel_error": v["rel_error"]} for k, v in tracks.items()}
     out["feedthrough"] = inv.feedthrough_share(runs["passive"], prof, params, s.t_start)
@@ -267,7 +265,7 @@ def _investigate(params: Params, s: Settings, level: float, level_spectral: floa
                            "desired_rms": sweep["summary"][key][0]["desired_rms"]}
                      for key in sweep_rows}
     out["envelope"] = {}
-    for key in ("semiactive", "semiactive_kf", "semiactive_comfort"):
+    for key in controlled_rows():
         env = inv.damper_envelope(runs[key], params, s.t_start)
         out["envelope"][key] = {k: v for k, v in env.items() if not isinstance(v, np.ndarray)}
     rates = np.geomspace(3e-4, 0.5, 14)
@@ -315,7 +313,7 @@ def _initial_estimate(params: Params, s: Settings, level: float, engine: str, pe
                       rnd: dict, log) -> dict:
     """x̂(0) = 0 (the controllers as built) against x̂(0) = the plant's true x(0), on the table's
     engine, paired with the table's own runs (periodic input, and the first random seed)."""
-    ctrl_rows = [(key, ctrl) for key, _, ctrl in ROWS if ctrl is not None]
+    ctrl_rows = [(e.row, e.name) for e in reproduction_rows() if e.factory is not None]
     prof_p = periodic_profile(params.periodic_track)
     prof_r = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=s.seeds[0], level=level)
     x0 = {"periodic": inv.true_initial_state(params, prof_p),
@@ -332,7 +330,7 @@ def _initial_estimate(params: Params, s: Settings, level: float, engine: str, pe
         for inp, prof, dur, refs in cases:
             ref = refs[key]
             c = inv.InitialEstimate(make_row_controller(ctrl, params), x0[inp])
-            rms = mt.rms_table(_run(params, prof, dur, "controlled", None, engine, s.dt, controller=c),
+            rms = mt.rms_table(_run(params, prof, dur, engine, s.dt, controller=c),
                                s.t_start)
             change = {k: 100.0 * (rms[k] / ref[k] - 1.0) for k in TABLE3_KEYS}
             if inp == "periodic":
@@ -460,7 +458,7 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     claims.append(cl.figure4_claim(demo["rms_error"]))
     # The further rows against the same claims, for information.
     extra_claims = {row: cl.random_claims(rnd["rms"], seeds_rms, row) + cl.periodic_claims(per["rms"], row)
-                    for row, _, c in ROWS if c is not None and row != "semiactive"}
+                    for row in controlled_rows() if row != "semiactive"}
 
     best_vs_on = {k: mt.reduction(rnd["rms"][BEST_ROW][k], rnd["rms"]["passive_on"][k])
                   for k in TABLE3_KEYS}
@@ -481,9 +479,10 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     (out / "table3.md").write_text(report.table3_markdown(table3, cal, engine, s))
     (out / "report.md").write_text(report.report_markdown(_jsonable(results)))
     (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2))
-    n_steps = int(round(s.duration / s.dt)) * len(s.seeds) * len(ROWS) + \
-        int(round(s.periodic_duration / s.dt)) * len(ROWS)
-    man = manifest({"command": "reproduce", "quick": quick, "rows": [r[0] for r in ROWS],
+    rows = row_keys()
+    n_steps = int(round(s.duration / s.dt)) * len(s.seeds) * len(rows) + \
+        int(round(s.periodic_duration / s.dt)) * len(rows)
+    man = manifest({"command": "reproduce", "quick": quick, "rows": list(rows),
                     "seeds": list(s.seeds), "spectrum": s.spectrum, "level": level,
                     "level_spectral": cal["level_spectral"], "duration_s": s.duration,
                     "periodic_duration_s": s.periodic_duration, "control_dt_s": CONTROL_DT,
