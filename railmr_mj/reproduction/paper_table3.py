@@ -1,4 +1,4 @@
-"""The paper's published numbers: Table 3 of Liao & Wang (2003) (SPEC §6), in SI units.
+"""The paper's published numbers: Table 3 of Liao & Wang (2003) (docs/model.md §6.2), in SI units.
 
 One job: hold the paper's numbers in ONE place. Everything else (the calibration target of
 :mod:`railmr_mj.reproduction.reproduce`, the spectral level of :mod:`railmr_mj.reproduction.investigation`, the claims and
@@ -7,9 +7,10 @@ the report) derives from these tables. The paper prints the RMS values ×1e-3.
 
 from __future__ import annotations
 
-from railmr_mj.analysis.metrics import TABLE3_KEYS, reduction
+from railmr_mj.analysis.metrics import reduction
+from railmr_mj.vocabulary import TABLE3_KEYS
 
-__all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "TARGET_VERTICAL", "paper_reduction"]
+__all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "PAPER_ROWS", "TARGET_VERTICAL", "paper_reduction"]
 
 # Table 3: car-body RMS accelerations, random input (m/s², rad/s²).
 PAPER_RMS: dict[str, dict[str, float]] = {
@@ -18,6 +19,9 @@ PAPER_RMS: dict[str, dict[str, float]] = {
     "passive_on": dict(zip(TABLE3_KEYS, (3.1e-3, 0.566e-3, 0.388e-3, 5.0e-3, 5.0e-3, 5.9e-3, 5.9e-3))),
     "semiactive": dict(zip(TABLE3_KEYS, (2.2e-3, 0.336e-3, 0.167e-3, 3.0e-3, 3.0e-3, 3.9e-3, 3.9e-3))),
 }
+
+PAPER_ROWS: tuple[str, ...] = tuple(PAPER_RMS)
+"""The four rows the paper reports (Passive, Passive Off, Passive On, Semiactive)."""
 
 # The paper's printed reductions (%) of Semiactive against each configuration (Table 3).
 PAPER_REDUCTIONS: dict[str, dict[str, float]] = {
