@@ -75,7 +75,7 @@ def test_masses_and_inertias_are_the_parameters(params):
 
 
 def test_dof_order_is_spec_order(params):
-    """Each vehicle coordinate moves the attachment points as SPEC §1 says."""
+    """Each vehicle coordinate moves the attachment points as docs/model.md §1.3 says."""
     v = params.vehicle
     model, lay = load_model(params)
     assert [model.joint(i).name for i in range(9)] == list(VEHICLE_JOINTS)
@@ -217,7 +217,7 @@ def test_gravity_on_model_rests_at_design_geometry(params, config):
 
 
 def test_wheelset_mapping_moves_the_axle_boxes_as_spec(params):
-    """Axle box on side sy moves (dp/a)·z_side (paper) or the rigid-wheelset formula (SPEC §4)."""
+    """Axle box on side sy moves (dp/a)·z_side (paper) or the rigid-wheelset formula (docs/model.md §4.6)."""
     v = params.vehicle
     rng = np.random.default_rng(3)
     w1 = rng.normal(size=8) * 1e-5  # small: the hinge is exact only to first order
