@@ -30,6 +30,7 @@ from railmr_mj.reproduction.investigation import (
     wheelset_readings,
 )
 from railmr_mj.reproduction.reproduce import TARGET_VERTICAL, Settings, reproduce
+from railmr_mj.reproduction.results import ReproductionResult, jsonable
 from railmr_mj.reproduction.rows import controlled_rows, row_keys, row_label, row_style
 from railmr_mj.sim.scenario import Scenario, simulate
 from railmr_mj.vocabulary import TABLE3_KEYS
@@ -71,6 +72,29 @@ def test_table3_json_shape(tiny):
             assert all(np.isfinite(v) for v in cells.values())
     assert t3["paper"]["passive"]["vertical"] == pytest.approx(6.9e-3)
     assert {k: result[k] for k in ("rms", "paper", "spread")} == t3
+
+
+def test_result_is_typed_with_the_dict_view_of_before(tiny):
+    out, result = tiny
+    assert isinstance(result, ReproductionResult)
+    assert result["rms"] == result.table3.rms and result["spread"] == result.table3.spread
+    assert result["periodic"] == {k: v.rms for k, v in result.periodic.summary.items()}
+    assert result["wall_time_s"] == result.wall_time_s and result["out"] == str(out)
+    assert all(isinstance(c, dict) and {"kind", "passed"} <= set(c) for c in result["claims"])
+    saved = json.loads((out / "results.json").read_text())
+    assert list(saved) == ["settings", "engine", "calibration", "table3", "per_seed", "periodic",
+                           "periodic_profile", "claims", "claims_further_rows", "claims_summary",
+                           "best_row", "best_vs_on", "figure4_rms_error", "investigation",
+                           "figures", "wall_time_s"]
+    assert list(saved["investigation"]) == [
+        "engine", "seed", "duration", "level_sweep", "estimator", "feedthrough", "observability",
+        "effective_damping", "modes", "forces", "envelope", "equivalent_damping", "ideal_devices",
+        "ideal_spectral", "viscous_sweep", "initial_estimate", "wheelset_readings",
+        "wheelset_dp_over_a"]
+    assert saved["investigation"]["forces"] == {
+        k: {"force_rms": v[0].force_rms, "rate_rms": v[0].rate_rms, "desired_rms": v[0].desired_rms}
+        for k, v in result.investigation.level_sweep.rows.items()}
+    assert saved["per_seed"]["passive"][0] == json.loads(json.dumps(jsonable(result.random.per_seed["passive"][0])))
 
 
 def test_table3_md_has_21_reductions(tiny):
@@ -163,29 +187,29 @@ def test_below_claim_needs_every_seed():
     seed2["vertical"] = 1.1
     rms, per_seed = _synthetic([0.2, seed2], [1.0, 1.0])
     assert all(rms["semiactive"][k] < rms["passive"][k] for k in TABLE3_KEYS)
-    below = [c for c in random_claims(rms, per_seed) if c["id"].startswith("random-semiactive-below")]
+    below = [c for c in random_claims(rms, per_seed) if c.id.startswith("random-semiactive-below")]
     assert len(below) == 3
     for c in below:
-        assert c["status"] == "FAIL" and c["passed"] is False
-        assert c["numbers"]["failed"] == ["vertical"]
-        assert "failed the paired test" in c["evidence"] and "vertical (higher or equal in 1/2 seeds)" in c["evidence"]
-        assert c["numbers"]["wins"]["vertical"] == 1 and c["numbers"]["wins"]["pitch"] == 2
+        assert c.status == "FAIL" and c.passed is False
+        assert c.numbers["failed"] == ["vertical"]
+        assert "failed the paired test" in c.evidence and "vertical (higher or equal in 1/2 seeds)" in c.evidence
+        assert c.numbers["wins"]["vertical"] == 1 and c.numbers["wins"]["pitch"] == 2
 
 
 def test_below_claim_passes_when_lower_in_every_seed():
     rms, per_seed = _synthetic([0.9, 0.5], [1.0, 0.6])
     for c in random_claims(rms, per_seed):
-        if c["id"].startswith("random-semiactive-below"):
-            assert c["status"] == "PASS" and c["numbers"]["failed"] == []
-            assert "all 7 lower in the mean and in every seed" in c["evidence"]
+        if c.id.startswith("random-semiactive-below"):
+            assert c.status == "PASS" and c.numbers["failed"] == []
+            assert "all 7 lower in the mean and in every seed" in c.evidence
 
 
 def test_below_claim_fails_on_mean_even_if_most_seeds_lower():
     # Lower in 2 of 3 seeds but much higher in the third: the mean is not lower.
     rms, per_seed = _synthetic([0.9, 0.9, 3.0], [1.0, 1.0, 1.0])
     c = random_claims(rms, per_seed)[0]
-    assert c["status"] == "FAIL" and set(c["numbers"]["failed"]) == set(TABLE3_KEYS)
-    assert "mean not lower" in c["evidence"]
+    assert c.status == "FAIL" and set(c.numbers["failed"]) == set(TABLE3_KEYS)
+    assert "mean not lower" in c.evidence
 
 
 def test_manifest(tiny):

@@ -1,6 +1,7 @@
 """The paper's claims (docs/model.md §6.2), each checked against measured numbers: PASS / FAIL / REPORTED.
 
-One job: turn the reproduction's measured tables into a list of claim records. Thresholds for
+One job: turn the reproduction's measured tables into a list of claim records
+(:class:`railmr_mj.reproduction.results.Claim`). Thresholds for
 the paper's words ("≈", "well below", "about 50 %") are fixed here and printed with each claim.
 The paper's numbers come from :mod:`railmr_mj.reproduction.paper_table3` (the one place they are typed).
 
@@ -25,12 +26,13 @@ import numpy as np
 
 from railmr_mj.analysis.metrics import reduction
 from railmr_mj.reproduction.paper_table3 import PAPER_REDUCTIONS, PAPER_RMS, paper_reduction
+from railmr_mj.reproduction.results import Claim
 from railmr_mj.reproduction.rows import row_label
 from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["PAPER_RMS", "PAPER_REDUCTIONS", "random_claims", "periodic_claims", "energy_claims",
            "figure4_claim", "summary", "APPROX", "WELL_BELOW", "HALF_BAND", "ROLL_SMALL",
-           "PAPER_CLAIM", "MODEL_PROPERTY"]
+           "PAPER_CLAIM", "MODEL_PROPERTY", "Claim"]
 
 PAPER_CLAIM = "paper claim"
 MODEL_PROPERTY = "model property"
@@ -46,15 +48,15 @@ def _fmt(v: float) -> str:
 
 
 def _claim(cid: str, text: str, passed: bool | None, evidence: str, kind: str = PAPER_CLAIM,
-           note: str = "", **numbers) -> dict:
+           note: str = "", **numbers) -> Claim:
     status = "REPORTED" if passed is None else ("PASS" if passed else "FAIL")
-    return {"id": cid, "claim": text, "status": status, "kind": kind, "note": note,
-            "passed": None if passed is None else bool(passed), "evidence": evidence,
-            "numbers": numbers}
+    return Claim(id=cid, claim=text, status=status, kind=kind, note=note,
+                 passed=None if passed is None else bool(passed), evidence=evidence,
+                 numbers=numbers)
 
 
 def random_claims(rms: Mapping[str, Mapping[str, float]], per_seed: Mapping[str, list],
-                  row: str = "semiactive") -> list[dict]:
+                  row: str = "semiactive") -> list[Claim]:
     """Random-input claims for controller row ``row``.
 
     "``row`` below REF in all 7 quantities" passes only if, for every quantity, the mean
@@ -104,7 +106,7 @@ def random_claims(rms: Mapping[str, Mapping[str, float]], per_seed: Mapping[str,
     return out
 
 
-def periodic_claims(rms: Mapping[str, Mapping[str, float]], row: str = "semiactive") -> list[dict]:
+def periodic_claims(rms: Mapping[str, Mapping[str, float]], row: str = "semiactive") -> list[Claim]:
     """Periodic-input claims (one deterministic run per configuration)."""
     p, off, on, semi = rms["passive"], rms["passive_off"], rms["passive_on"], rms[row]
     out = []
@@ -133,7 +135,7 @@ def periodic_claims(rms: Mapping[str, Mapping[str, float]], row: str = "semiacti
 
 
 def energy_claims(power: Mapping[str, Mapping[str, list]], infeasible: Mapping[str, Mapping[str, float]],
-                  viscous_infeasible: float) -> list[dict]:
+                  viscous_infeasible: float) -> list[Claim]:
     """MR forces never inject energy on average; share of time the desired force is infeasible.
 
     Parameters
@@ -164,7 +166,7 @@ def energy_claims(power: Mapping[str, Mapping[str, list]], infeasible: Mapping[s
     return out
 
 
-def figure4_claim(rms_error: Mapping[str, float]) -> dict:
+def figure4_claim(rms_error: Mapping[str, float]) -> Claim:
     """Figure 4: the controlled force tracks f_d better than Passive Off and Passive On."""
     c, off, on = rms_error["controlled"], rms_error["passive_off"], rms_error["passive_on"]
     return _claim("figure4-tracking", "Figure 4: controlled damper force tracks f_d better than "
@@ -173,10 +175,10 @@ def figure4_claim(rms_error: Mapping[str, float]) -> dict:
                   rms_error=dict(rms_error))
 
 
-def summary(claims: list[dict]) -> dict:
+def summary(claims: list[Claim]) -> dict:
     """Counts of PASS / FAIL / REPORTED over the paper claims, and the same for the model
     properties under ``"model_properties"`` (those are not reproductions)."""
     def count(kind):
-        s = [c["status"] for c in claims if c.get("kind", PAPER_CLAIM) == kind]
+        s = [c.status for c in claims if c.kind == kind]
         return {k: int(np.sum([x == k for x in s])) for k in ("PASS", "FAIL", "REPORTED")}
     return {**count(PAPER_CLAIM), "model_properties": count(MODEL_PROPERTY)}

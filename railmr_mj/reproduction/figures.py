@@ -13,8 +13,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from railmr_mj.reproduction.rows import row_keys, row_style
-from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_NAMES, TABLE3_UNITS
+from railmr_mj.reproduction.results import EstimatorTrack, LevelSweep
+from railmr_mj.reproduction.rows import row_style
+from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS, TABLE3_NAMES, TABLE3_UNITS
 
 __all__ = ["figure4", "figure_psd_carbody", "figure_passenger", "figure_force_voltage",
            "figure_periodic_carbody", "figure_level_sweep", "figure_damper_range",
@@ -23,6 +24,7 @@ __all__ = ["figure4", "figure_psd_carbody", "figure_passenger", "figure_force_vo
 DPI = 110
 UNITS = TABLE3_UNITS
 NAMES = TABLE3_NAMES
+CAR_BODY = TABLE3_KEYS[:3]  # vertical, pitch, roll
 
 
 def _new(nrows: int, ncols: int = 1, size=(8.0, 3.0)) -> tuple[Figure, np.ndarray]:
@@ -67,7 +69,7 @@ def figure_psd_carbody(psds: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndar
     ``psds``: {row: (f Hz, {key: PSD})}, PSDs one-sided in (unit)²/Hz.
     """
     fig, ax = _new(3, size=(8.0, 2.6))
-    for i, key in enumerate(("vertical", "pitch", "roll")):
+    for i, key in enumerate(CAR_BODY):
         a = ax[i, 0]
         for row, (f, pxx) in psds.items():
             keep = (f > 0) & (f <= fmax)
@@ -143,19 +145,19 @@ def figure_periodic_carbody(results: Mapping, path: Path, window=(1.0, 4.0)) -> 
     return _save(fig, path)
 
 
-def figure_level_sweep(sweep: Mapping, path: Path) -> Path:
+def figure_level_sweep(sweep: LevelSweep, path: Path) -> Path:
     """Diagnostic: RMS per unit of track level against the level (analytic engine).
 
-    ``sweep``: {"levels": [multiples of the calibrated level], "rms": {row: [{key: RMS}, …]}}.
+    ``sweep``: the Table 3 rows (registry styles) and the true-state controllers (dotted) at
+    multiples of the calibrated level.
     """
-    lv = np.asarray(sweep["levels"], float)
-    rows = set(row_keys())  # the Table 3 rows; the other entries (true-state runs) are dotted
+    lv = np.asarray(sweep.levels, float)
     fig, ax = _new(1, 3, size=(12.0, 3.4))
-    for i, key in enumerate(("vertical", "pitch", "roll")):
+    for i, key in enumerate(CAR_BODY):
         a = ax[0, i]
-        for row, vals in sweep["rms"].items():
-            y = np.array([v[key] for v in vals]) / lv
-            style = _style(row) if row in rows else dict(color="k", ls=":", lw=1.2, label=row)
+        for row, vals in sweep.runs.items():
+            y = np.array([v.rms[key] for v in vals]) / lv
+            style = _style(row) if row in sweep.rows else dict(color="k", ls=":", lw=1.2, label=row)
             a.semilogx(lv, y * 1e3, marker="o", ms=3, **style)
         a.set(xlabel="track level (× calibrated)", ylabel=f"RMS / level (1e-3 {UNITS[key]})",
               title=NAMES[key])
@@ -192,18 +194,18 @@ def figure_damper_range(eq: Mapping, marks: Mapping[str, float], path: Path) -> 
     return _save(fig, path)
 
 
-def figure_estimator(tracks: Mapping[str, Mapping], path: Path, states=(("dzc", 9), ("zt1", 3)),
-                     window=(2.0, 4.0)) -> Path:
+def figure_estimator(tracks: Mapping[str, EstimatorTrack], path: Path,
+                     states=(("dzc", 9), ("zt1", 3)), window=(2.0, 4.0)) -> Path:
     """Diagnostic: Kalman estimate against the true state for a few states."""
     fig, ax = _new(len(states), size=(8.0, 2.6))
     for i, (name, col) in enumerate(states):
         a = ax[i, 0]
         first = next(iter(tracks.values()))
-        t = first["t"]
+        t = first.t
         w = (t >= window[0]) & (t <= window[1])
-        a.plot(t[w], first["x"][w, col], color="k", lw=1.6, label="true state")
+        a.plot(t[w], first.x[w, col], color="k", lw=1.6, label="true state")
         for j, (label, tr) in enumerate(tracks.items()):
-            a.plot(tr["t"][w], tr["xhat"][w, col], lw=1.0, ls="--", color=f"C{j}",
+            a.plot(tr.t[w], tr.xhat[w, col], lw=1.0, ls="--", color=f"C{j}",
                    label=f"estimate: {label}")
         unit = "m/s" if name.startswith("d") else "m"
         a.set(ylabel=f"{name} ({unit})", title=f"estimate of {name}")

@@ -21,6 +21,11 @@ What it runs (SI units throughout):
    initial state instead of x̂ = 0; the two readings of the wheelset input (spectral).
 5. Files: ``table3.json``, ``table3.md``, ``figures/*.png``, ``report.md``, ``results.json``
    (every number of the report), ``manifest.json``.
+
+Each stage returns a frozen record of :mod:`railmr_mj.reproduction.results`
+(:class:`Calibration`, :class:`RandomTable`, :class:`PeriodicResult`, :class:`Investigation`);
+:func:`reproduce` gathers them in a :class:`ReproductionResult`, which the report, the claims and
+the figures read by attribute and which ``results.json`` serialises.
 """
 
 from __future__ import annotations
@@ -29,7 +34,6 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +51,37 @@ from railmr_mj.reproduction import figures as fg
 from railmr_mj.reproduction import investigation as inv
 from railmr_mj.reproduction import report
 from railmr_mj.reproduction.damper_demo import figure4_demo
-from railmr_mj.reproduction.paper_table3 import PAPER_ROWS, TARGET_VERTICAL
+from railmr_mj.reproduction.paper_table3 import PAPER_RMS, PAPER_ROWS, TARGET_VERTICAL
+from railmr_mj.reproduction.results import (
+    ACTUATOR,
+    BAND_0_ON,
+    BAND_OFF_ON,
+    COMFORT_GAINS,
+    IDEAL_SEMIACTIVE,
+    ORACLE_COMFORT,
+    ORACLE_PAPER,
+    PAPER_GAINS,
+    Calibration,
+    CarBodyModes,
+    Claim7Check,
+    DeviceRun,
+    EffectiveDamping,
+    EstimateChange,
+    EstimatorTrack,
+    IdealDevices,
+    IdealSpectral,
+    InitialEstimateCheck,
+    Investigation,
+    LevelSweep,
+    PeriodicResult,
+    RandomTable,
+    ReproductionResult,
+    RowSummary,
+    Settings,
+    Table3,
+    ViscousSweep,
+    jsonable,
+)
 from railmr_mj.reproduction.rows import (
     controlled_rows,
     make_row_controller,
@@ -59,37 +93,25 @@ from railmr_mj.sim.scenario import Scenario, simulate
 from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["reproduce", "Settings", "QUICK", "FULL", "PAPER_ROWS", "BEST_ROW", "TARGET_VERTICAL",
-           "make_row_controller", "reproduction_rows"]
+           "make_row_controller", "reproduction_rows", "ReproductionResult"]
 
 # TARGET_VERTICAL (m/s², the Passive car-body vertical RMS of Table 3: the calibration) comes
 # from paper_table3, the one place the paper's numbers are typed; CONTROL_DT (s) from the
-# controller registry.
-
-
-@dataclass(frozen=True)
-class Settings:
-    """Run sizes. Times in s; ``sweep_levels`` are multiples of the calibrated level."""
-
-    seeds: tuple[int, ...]
-    duration: float
-    periodic_duration: float
-    sweep_levels: tuple[float, ...]
-    sweep_duration: float
-    t_start: float = 1.0
-    dt: float = 5e-4
-    spectrum: str = "fra6"
-    figures: bool = True
-    investigation: bool = True
-
+# controller registry. The rows of Table 3 are the registry's modes with reproduction=True
+# (rows.reproduction_rows); PAPER_ROWS (paper_table3) are the four the paper reports.
 
 QUICK = Settings(seeds=(1, 2), duration=8.0, periodic_duration=5.0, sweep_levels=(1.0, 3.0, 10.0),
                  sweep_duration=6.0)
 FULL = Settings(seeds=(1, 2, 3, 4, 5), duration=20.0, periodic_duration=10.0,
                 sweep_levels=(1.0, 2.0, 5.0, 10.0), sweep_duration=20.0)
 
-# The rows of Table 3 are the registry's modes with reproduction=True (rows.reproduction_rows);
-# PAPER_ROWS (paper_table3) are the four the paper reports.
-BEST_ROW = "semiactive_comfort"
+PAPER_SEMIACTIVE = "semiactive"  # the paper-exact controller row: the claims are checked on it
+BEST_ROW = "semiactive_comfort"  # the best realisable row, compared with the paper's goal
+COMFORT_ROW = "semiactive_comfort"  # the real damper driven by the comfort gains (ideal devices)
+ESTIMATORS = {"semiactive": "paper Kalman filter (Rf = I, H w ignored)",
+              "semiactive_kf": "correlated-noise Kalman filter"}  # rows whose estimator is replayed
+VISCOUS_CSZ = (5e3, 1e4, 2e4, 3e4, 4e4, 6e4, 8e4, 1.2e5, 2e5)  # N·s/m, the viscous-damper sweep
+INVESTIGATION_ENGINE = "analytic"  # the true-state diagnostics need its exact discretisation
 
 
 class _Log:
@@ -100,6 +122,10 @@ class _Log:
         if self.enabled:
             print(f"[reproduce {time.perf_counter() - self.t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
+
+# --------------------------------------------------------------------------------------------
+# Runs
+# --------------------------------------------------------------------------------------------
 
 def _run(params: Params, profile, duration: float, engine: str, dt: float,
          mode: str = "controlled", controller=None):
@@ -114,28 +140,26 @@ def _run_row(params: Params, entry: ModeEntry, profile, duration: float, engine:
     return _run(params, profile, duration, engine, dt, entry.scenario_mode, controller)
 
 
-def _summary(res, params: Params, t_start: float) -> dict:
+def _summary(res, params: Params, t_start: float) -> RowSummary:
     """RMS table, power, infeasibility and force sizes of one run."""
     w = res.window(t_start)
     rate = res.deflection_rate[w]
-    out = {"rms": mt.rms_table(res, t_start), "wall_time_s": res.wall_time,
-           "rate_rms": float(np.sqrt(np.mean(rate**2))),
-           "deflection_rms": float(np.sqrt(np.mean(res.deflection[w] ** 2)))}
+    common = dict(rms=mt.rms_table(res, t_start), wall_time_s=res.wall_time,
+                  rate_rms=float(np.sqrt(np.mean(rate**2))),
+                  deflection_rms=float(np.sqrt(np.mean(res.deflection[w] ** 2))))
     if res.mode == "passive":
         fv = mt.viscous_force(rate, params.vehicle.csz)
-        out.update(force_rms=float(np.sqrt(np.mean(fv**2))), power=np.mean(fv * rate, axis=0).tolist(),
-                   infeasible=mt.infeasible_share(fv, rate), mr=False)
-    else:
-        fd = res.force_desired[w]
-        own = not np.all(np.isfinite(fd))
-        out.update(force_rms=float(np.sqrt(np.mean(res.force[w] ** 2))),
-                   power=mt.mean_damper_power(res, t_start).tolist(),
-                   infeasible=mt.infeasible_share(res.force[w] if own else fd, rate), mr=True,
-                   infeasible_of="own force" if own else "desired force")
-        if not own:
-            out["desired_rms"] = float(np.sqrt(np.mean(fd**2)))
-            out["mean_voltage"] = float(np.mean(res.voltage_command[w]))
-    return out
+        return RowSummary(**common, force_rms=float(np.sqrt(np.mean(fv**2))),
+                          power=tuple(np.mean(fv * rate, axis=0).tolist()),
+                          infeasible=mt.infeasible_share(fv, rate), mr=False)
+    fd = res.force_desired[w]
+    own = not np.all(np.isfinite(fd))  # fixed voltage: no desired force, test the damper's own
+    return RowSummary(**common, force_rms=float(np.sqrt(np.mean(res.force[w] ** 2))),
+                      power=tuple(mt.mean_damper_power(res, t_start).tolist()),
+                      infeasible=mt.infeasible_share(res.force[w] if own else fd, rate), mr=True,
+                      infeasible_of="own force" if own else "desired force",
+                      desired_rms=None if own else float(np.sqrt(np.mean(fd**2))),
+                      mean_voltage=None if own else float(np.mean(res.voltage_command[w])))
 
 
 def _psds(res, t_start: float) -> tuple[np.ndarray, dict]:
@@ -144,7 +168,7 @@ def _psds(res, t_start: float) -> tuple[np.ndarray, dict]:
     return f, {k: pxx[:, i] for i, k in enumerate(TABLE3_KEYS)}
 
 
-def _calibrate(params: Params, s: Settings, log) -> dict:
+def _calibrate(params: Params, s: Settings, log) -> Calibration:
     rms1 = []
     for seed in s.seeds:
         prof = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=seed, level=1.0)
@@ -153,13 +177,13 @@ def _calibrate(params: Params, s: Settings, log) -> dict:
     level = TARGET_VERTICAL / float(np.mean(rms1))
     spectral = inv.calibrated_level_spectral(params, TARGET_VERTICAL, s.spectrum)
     log(f"calibrated {s.spectrum} level {level:.5f} (spectral ensemble level {spectral:.5f})")
-    return {"spectrum": s.spectrum, "level": level, "level_spectral": spectral,
-            "target_vertical": TARGET_VERTICAL, "method": "analytic passive runs, same seeds and "
-            "durations, mean over seeds, linear scaling",
-            "passive_vertical_at_level_1": [float(v) for v in rms1]}
+    return Calibration(spectrum=s.spectrum, level=level, level_spectral=spectral,
+                       target_vertical=TARGET_VERTICAL,
+                       method="analytic passive runs, same seeds and durations, mean over seeds, "
+                       "linear scaling", passive_vertical_at_level_1=tuple(float(v) for v in rms1))
 
 
-def _random_table(params: Params, s: Settings, level: float, engine: str, log) -> dict:
+def _random_table(params: Params, s: Settings, level: float, engine: str, log) -> RandomTable:
     rows = reproduction_rows()
     per_seed: dict[str, list] = {e.row: [] for e in rows}
     keep: dict[str, object] = {}
@@ -167,25 +191,25 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log) -
     for n, seed in enumerate(s.seeds):
         prof = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=seed, level=level)
         for e in rows:
-            key = e.row
             res = _run_row(params, e, prof, s.duration, engine, s.dt)
-            per_seed[key].append(_summary(res, params, s.t_start))
+            per_seed[e.row].append(_summary(res, params, s.t_start))
             f, p = _psds(res, s.t_start)
-            if key in psd_sum:
-                psd_sum[key][1] = {k: psd_sum[key][1][k] + p[k] for k in p}
+            if e.row in psd_sum:
+                psd_sum[e.row][1] = {k: psd_sum[e.row][1][k] + p[k] for k in p}
             else:
-                psd_sum[key] = [f, p]
+                psd_sum[e.row] = [f, p]
             if n == 0:
-                keep[key] = res
+                keep[e.row] = res
         log(f"random seed {seed}: {len(rows)} rows done")
     psds = {k: (f, {q: v / len(s.seeds) for q, v in p.items()}) for k, (f, p) in psd_sum.items()}
     rms, spread = {}, {}
     for key in per_seed:
-        rms[key], spread[key] = mt.mean_and_spread([r["rms"] for r in per_seed[key]])
-    return {"per_seed": per_seed, "rms": rms, "spread": spread, "results": keep, "psds": psds}
+        rms[key], spread[key] = mt.mean_and_spread([r.rms for r in per_seed[key]])
+    return RandomTable(per_seed={k: tuple(v) for k, v in per_seed.items()}, rms=rms,
+                       spread=spread, results=keep, psds=psds)
 
 
-def _periodic(params: Params, s: Settings, engine: str, log) -> dict:
+def _periodic(params: Params, s: Settings, engine: str, log) -> PeriodicResult:
     prof = periodic_profile(params.periodic_track)
     out, keep = {}, {}
     for e in reproduction_rows():
@@ -193,210 +217,295 @@ def _periodic(params: Params, s: Settings, engine: str, log) -> dict:
         out[e.row] = _summary(res, params, s.t_start)
         keep[e.row] = res
     log("periodic input: done")
-    return {"summary": out, "rms": {k: v["rms"] for k, v in out.items()}, "results": keep,
-            "profile": prof.description}
+    return PeriodicResult(summary=out, results=keep, profile=prof.description)
 
 
 # --------------------------------------------------------------------------------------------
 # Investigation (analytic engine, first seed)
 # --------------------------------------------------------------------------------------------
 
-def _investigate(params: Params, s: Settings, level: float, level_spectral: float, periodic: dict,
-                log) -> dict:
-    seed, dur, eng = s.seeds[0], s.sweep_duration, "analytic"
-    ss = state_space(build_matrices(params, "mr"))
-    K_paper = lqr_gain(ss, *paper_weights()[:2])
-    K_comfort = comfort_gain(ss, passenger_matrix(params))
-    out: dict = {"engine": eng, "seed": seed, "duration": dur}
-
-    # Level sweep: Off / On / controllers / true-state LQG at multiples of the calibrated level.
-    sweep_rows = row_keys()
-    sweep = {"levels": list(s.sweep_levels), "rms": {}, "summary": {}}
-    base: dict = {}
-    for m in s.sweep_levels:
-        prof = random_track_for_run(s.spectrum, dur, params.vehicle, seed=seed, level=m * level)
-        runs = {}
-        for e in reproduction_rows():
-            runs[e.row] = _run_row(params, e, prof, dur, eng, s.dt)
-        for key, cls in (("true-state LQG (paper weights)", LQGController),
-                         ("true-state LQG (comfort weights)", ComfortLQGController)):
-            oc = inv.OracleLQG(cls, params, prof, dur, s.dt)
-            runs[key] = _run(params, prof, dur, eng, s.dt, controller=oc)
-        for key, res in runs.items():
-            sm = _summary(res, params, s.t_start)
-            sweep["rms"].setdefault(key, []).append(sm["rms"])
-            sweep["summary"].setdefault(key, []).append(
-                {k: sm.get(k) for k in ("force_rms", "rate_rms", "desired_rms", "infeasible")})
-        if m == s.sweep_levels[0]:
-            base = {"profile": prof, "runs": runs}
-        log(f"investigation: level ×{m:g} done")
-    out["level_sweep"] = sweep
-
-    runs, prof = base["runs"], base["profile"]
-    # Estimator against the true state (replayed on the loop's own inputs).
-    tracks = {}
-    for key, name in (("semiactive", "paper Kalman filter (Rf = I, H w ignored)"),
-                      ("semiactive_kf", "correlated-noise Kalman filter")):
-        ctrl = make_row_controller(mode_of_row(key).name, params)
-        tracks[name] = inv.estimator_tracking(runs[key], ctrl, s.t_start)
-    out["estimator"] = {k: {"groups": v["groups"], "rel_error": v["rel_error"]} for k, v in tracks.items()}
-    out["feedthrough"] = inv.feedthrough_share(runs["passive"], prof, params, s.t_start)
-    out["observability"] = inv.observability(params)
-
-    # What the weights do.
-    c_on = runs["passive_on"]
-    w = c_on.window(s.t_start)
-    c_eff = {key: float(np.sqrt(np.mean(runs[key].force[w] ** 2)) /
-                        np.sqrt(np.mean(runs[key].deflection_rate[w] ** 2)))
-             for key in ("passive_off", "passive_on")}
-    out["effective_damping"] = c_eff
-    out["modes"] = {
-        "passive (csz = 80 kN·s/m)": inv.closed_loop_modes(params, None, "passive"),
-        "MR frame, no damper (csz = 0)": inv.closed_loop_modes(params, None, "mr"),
-        f"viscous c = {c_eff['passive_on'] / 1e3:.1f} kN·s/m (≈ Passive On)":
-            inv.closed_loop_modes(params.replace("vehicle", csz=c_eff["passive_on"]), None, "passive"),
-        "paper LQR (ideal actuator)": inv.closed_loop_modes(params, K_paper),
-        "comfort LQR (ideal actuator)": inv.closed_loop_modes(params, K_comfort),
-    }
-
-    # Force sizes and the damper's range at the calibrated level.
-    out["forces"] = {key: {"force_rms": sweep["summary"][key][0]["force_rms"],
-                           "rate_rms": sweep["summary"][key][0]["rate_rms"],
-                           "desired_rms": sweep["summary"][key][0]["desired_rms"]}
-                     for key in sweep_rows}
-    out["envelope"] = {}
-    for key in controlled_rows():
-        env = inv.damper_envelope(runs[key], params, s.t_start)
-        out["envelope"][key] = {k: v for k, v in env.items() if not isinstance(v, np.ndarray)}
-    rates = np.geomspace(3e-4, 0.5, 14)
-    eq = inv.equivalent_damping(params, rates, dt=2e-4, cycles=2)
-    out["equivalent_damping"] = {k: np.asarray(v).tolist() for k, v in eq.items()}
-
-    # Ideal devices with the same gains, true state: what a force of this size could do.
-    # Reference: the same profile's Passive On and real comfort row (time domain).
-    ideal = {"reference Passive On (same track)": sweep["rms"]["passive_on"][0],
-             "real damper, comfort LQG (same track)": sweep["rms"]["semiactive_comfort"][0]}
-    for gname, K in (("paper LQR", K_paper), ("comfort LQR", K_comfort)):
-        for law, lo, hi, label in (("active", 0, math.inf, "ideal actuator"),
-                                   ("semiactive", 0, math.inf, "ideal semiactive (0 N when off)"),
-                                   ("band", 0.0, c_eff["passive_on"], "semiactive band 0 … c_On"),
-                                   ("band", c_eff["passive_off"], c_eff["passive_on"],
-                                    "semiactive band c_Off … c_On")):
-            ideal[f"{gname}, {label}"] = inv.force_law_run(params, prof, dur, K, law, lo, hi,
-                                                           t_start=s.t_start)
-    out["ideal_devices"] = ideal
-    # Exact ensemble values (spectral, at the ensemble-calibrated level): ideal actuators against
-    # the viscous c_On dashpot.
-    ls = level_spectral
-    spec = {"viscous c_On dashpot (≈ Passive On)": inv.spectral_rms(
-        params.replace("vehicle", csz=c_eff["passive_on"]), s.spectrum, ls, "passive")}
-    for gname, K in (("paper LQR", K_paper), ("comfort LQR", K_comfort)):
-        spec[f"{gname}, ideal actuator"] = inv.spectral_rms(params, s.spectrum, ls, "mr", K)
-    out["ideal_spectral"] = spec
-    # No viscous secondary damper of any size gives the paper's Passive On (ensemble values).
-    cs = [5e3, 1e4, 2e4, 3e4, 4e4, 6e4, 8e4, 1.2e5, 2e5]
-    vs = [inv.spectral_rms(params.replace("vehicle", csz=c), s.spectrum, ls, "passive",
-                           n_freq=1500) for c in cs]
-    out["viscous_sweep"] = {"csz": cs, "rms": vs}
-    out["_tracks"] = tracks
-    out["_eq"] = eq
-    out["_marks"] = {
-        "Passive On, calibrated level (√2·RMS)": math.sqrt(2) * sweep["summary"]["passive_on"][0]["rate_rms"],
-        f"Passive On, ×{s.sweep_levels[-1]:g} level": math.sqrt(2) * sweep["summary"]["passive_on"][-1]["rate_rms"],
-        "Passive On, periodic input": math.sqrt(2) * periodic["summary"]["passive_on"]["rate_rms"],
-    }
+def _investigate(params: Params, s: Settings, cal: Calibration, rnd: RandomTable,
+                 per: PeriodicResult, engine: str, log) -> Investigation:
+    """Every diagnostic of the report's investigation, in the order the report discusses them."""
+    gains = _gains(params)
+    sweep, prof, runs = _level_sweep(params, s, cal.level, log)
+    c_eff = _effective_damping(runs, s.t_start)
+    estimator = _estimator_check(params, s, runs)
+    feedthrough = inv.feedthrough_share(runs["passive"], prof, params, s.t_start)
+    observability = inv.observability(params)
+    modes = _car_body_modes(params, c_eff, gains)
+    envelope = _envelopes(runs, params, s.t_start)
+    eq = inv.equivalent_damping(params, np.geomspace(3e-4, 0.5, 14), dt=2e-4, cycles=2)
+    ideal = _ideal_devices(params, prof, s, sweep, gains, c_eff)
+    spectral = _ideal_spectral(params, s, cal.level_spectral, c_eff, gains)
+    viscous = _viscous_sweep(params, s, cal.level_spectral)
     log("investigation: diagnostics done")
+    initial = _initial_estimate(params, s, cal.level, engine, per, rnd, log)
+    return Investigation(
+        engine=INVESTIGATION_ENGINE, seed=s.seeds[0], duration=s.sweep_duration, level_sweep=sweep,
+        estimator=estimator, feedthrough=feedthrough, observability=observability,
+        effective_damping=c_eff, modes=modes, envelope=envelope, equivalent_damping=eq,
+        ideal_devices=ideal, ideal_spectral=spectral, viscous_sweep=viscous,
+        initial_estimate=initial, wheelset_readings=inv.wheelset_readings(params, s.spectrum),
+        wheelset_dp_over_a=params.vehicle.dp / params.vehicle.a)
+
+
+def _gains(params: Params) -> dict[str, np.ndarray]:
+    """Full-state gains (4, 18) of the paper's LQR and of the comfort LQR, by name."""
+    ss = state_space(build_matrices(params, "mr"))
+    return {PAPER_GAINS: lqr_gain(ss, *paper_weights()[:2]),
+            COMFORT_GAINS: comfort_gain(ss, passenger_matrix(params))}
+
+
+def _level_sweep(params: Params, s: Settings, level: float, log):
+    """Every row and the true-state LQGs at multiples of the calibrated level (first seed).
+
+    Returns the :class:`LevelSweep`, and the track and runs at the first multiple (the
+    calibrated level), which the other diagnostics use.
+    """
+    per_level: list[dict[str, RowSummary]] = []
+    base: tuple = ()
+    for m in s.sweep_levels:
+        prof = random_track_for_run(s.spectrum, s.sweep_duration, params.vehicle, seed=s.seeds[0],
+                                    level=m * level)
+        runs = _sweep_runs(params, s, prof)
+        per_level.append({k: _summary(res, params, s.t_start) for k, res in runs.items()})
+        if m == s.sweep_levels[0]:
+            base = (prof, runs)
+        log(f"investigation: level ×{m:g} done")
+    series = {k: tuple(p[k] for p in per_level) for k in per_level[0]}
+    oracle = (ORACLE_PAPER, ORACLE_COMFORT)
+    sweep = LevelSweep(levels=tuple(s.sweep_levels),
+                       rows={k: v for k, v in series.items() if k not in oracle},
+                       oracle={k: v for k, v in series.items() if k in oracle})
+    return sweep, *base
+
+
+def _sweep_runs(params: Params, s: Settings, prof) -> dict:
+    """One track of the level sweep: every Table 3 row, then the true-state LQG controllers."""
+    dur, eng = s.sweep_duration, INVESTIGATION_ENGINE
+    runs = {e.row: _run_row(params, e, prof, dur, eng, s.dt) for e in reproduction_rows()}
+    for key, cls in ((ORACLE_PAPER, LQGController), (ORACLE_COMFORT, ComfortLQGController)):
+        oc = inv.OracleLQG(cls, params, prof, dur, s.dt)
+        runs[key] = _run(params, prof, dur, eng, s.dt, controller=oc)
+    return runs
+
+
+def _estimator_check(params: Params, s: Settings, runs: dict) -> dict[str, EstimatorTrack]:
+    """The estimators of :data:`ESTIMATORS` replayed on their rows' runs, against the truth."""
+    out = {}
+    for row, name in ESTIMATORS.items():
+        ctrl = make_row_controller(mode_of_row(row).name, params)
+        tr = inv.estimator_tracking(runs[row], ctrl, s.t_start)
+        out[name] = EstimatorTrack(groups=tr["groups"], rel_error=tr["rel_error"], t=tr["t"],
+                                   xhat=tr["xhat"], x=tr["x"])
     return out
 
 
-def _initial_estimate(params: Params, s: Settings, level: float, engine: str, per: dict,
-                      rnd: dict, log) -> dict:
+def _effective_damping(runs: dict, t_start: float) -> EffectiveDamping:
+    """c_Off and c_On: RMS(f)/RMS(δ̇) of the Passive Off and Passive On runs (N·s/m)."""
+    w = runs["passive_on"].window(t_start)
+
+    def c(key: str) -> float:
+        return float(np.sqrt(np.mean(runs[key].force[w] ** 2)) /
+                     np.sqrt(np.mean(runs[key].deflection_rate[w] ** 2)))
+
+    return EffectiveDamping(passive_off=c("passive_off"), passive_on=c("passive_on"))
+
+
+def _car_body_modes(params: Params, c_eff: EffectiveDamping, gains: dict) -> CarBodyModes:
+    c_on = c_eff.passive_on
+    return CarBodyModes(
+        passive=inv.closed_loop_modes(params, None, "passive"),
+        mr_frame=inv.closed_loop_modes(params, None, "mr"), c_on=c_on,
+        viscous_on=inv.closed_loop_modes(params.replace("vehicle", csz=c_on), None, "passive"),
+        paper_lqr=inv.closed_loop_modes(params, gains[PAPER_GAINS]),
+        comfort_lqr=inv.closed_loop_modes(params, gains[COMFORT_GAINS]))
+
+
+def _envelopes(runs: dict, params: Params, t_start: float) -> dict[str, dict]:
+    """Where each controlled row's desired force lies against the damper's 0 V / Vmax forces."""
+    out = {}
+    for key in controlled_rows():
+        env = inv.damper_envelope(runs[key], params, t_start)
+        out[key] = {k: v for k, v in env.items() if not isinstance(v, np.ndarray)}
+    return out
+
+
+def _ideal_devices(params: Params, prof, s: Settings, sweep: LevelSweep, gains: dict,
+                   c_eff: EffectiveDamping) -> IdealDevices:
+    """Ideal devices with the same gains, true state: what a force of this size could do.
+    References: the same profile's Passive On and real comfort row (time domain)."""
+    laws = ((ACTUATOR, "active", 0, math.inf), (IDEAL_SEMIACTIVE, "semiactive", 0, math.inf),
+            (BAND_0_ON, "band", 0.0, c_eff.passive_on),
+            (BAND_OFF_ON, "band", c_eff.passive_off, c_eff.passive_on))
+    runs = tuple(DeviceRun(g, device, inv.force_law_run(params, prof, s.sweep_duration, K, law, lo,
+                                                        hi, t_start=s.t_start))
+                 for g, K in gains.items() for device, law, lo, hi in laws)
+    return IdealDevices(passive_on=sweep.rows["passive_on"][0].rms,
+                        real_comfort=sweep.rows[COMFORT_ROW][0].rms, runs=runs)
+
+
+def _ideal_spectral(params: Params, s: Settings, level_spectral: float, c_eff: EffectiveDamping,
+                    gains: dict) -> IdealSpectral:
+    """Exact ensemble values: ideal actuators against the viscous c_On dashpot."""
+    on = params.replace("vehicle", csz=c_eff.passive_on)
+    return IdealSpectral(
+        dashpot=inv.spectral_rms(on, s.spectrum, level_spectral, "passive"),
+        actuators={g: inv.spectral_rms(params, s.spectrum, level_spectral, "mr", K)
+                   for g, K in gains.items()})
+
+
+def _viscous_sweep(params: Params, s: Settings, level_spectral: float) -> ViscousSweep:
+    """No viscous secondary damper of any size gives the paper's Passive On (ensemble values)."""
+    return ViscousSweep(csz=VISCOUS_CSZ, rms=tuple(
+        inv.spectral_rms(params.replace("vehicle", csz=c), s.spectrum, level_spectral, "passive",
+                         n_freq=1500) for c in VISCOUS_CSZ))
+
+
+def _initial_estimate(params: Params, s: Settings, level: float, engine: str, per: PeriodicResult,
+                      rnd: RandomTable, log) -> InitialEstimateCheck:
     """x̂(0) = 0 (the controllers as built) against x̂(0) = the plant's true x(0), on the table's
     engine, paired with the table's own runs (periodic input, and the first random seed)."""
-    ctrl_rows = [(e.row, e.name) for e in reproduction_rows() if e.factory is not None]
     prof_p = periodic_profile(params.periodic_track)
     prof_r = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=s.seeds[0], level=level)
     x0 = {"periodic": inv.true_initial_state(params, prof_p),
           "random": inv.true_initial_state(params, prof_r)}
-    out: dict = {"engine": engine, "seed": s.seeds[0], "x0_periodic": x0["periodic"].tolist(),
-                 "x0_random_max": float(np.max(np.abs(x0["random"]))), "durations_s":
-                 {"periodic": s.periodic_duration, "random": s.duration},
-                 "periodic": {}, "random": {}, "time_constants_s": {}}
-    cases = [("periodic", prof_p, s.periodic_duration, per["rms"])]
+    cases = [("periodic", prof_p, s.periodic_duration, per.rms)]
     if np.any(x0["random"] != 0):  # the random track fades in from 0: then x(0) = 0 = x̂(0)
-        cases.append(("random", prof_r, s.duration, {k: v[0]["rms"] for k, v in rnd["per_seed"].items()}))
-    for key, ctrl in ctrl_rows:
-        out["time_constants_s"][key] = inv.estimator_time_constants(make_row_controller(ctrl, params))
+        cases.append(("random", prof_r, s.duration, {k: v[0].rms for k, v in rnd.per_seed.items()}))
+    changes: dict[str, dict] = {"periodic": {}, "random": {}}
+    taus = {}
+    for e in reproduction_rows():
+        if e.factory is None:
+            continue
+        taus[e.row] = inv.estimator_time_constants(make_row_controller(e.name, params))
         for inp, prof, dur, refs in cases:
-            ref = refs[key]
-            c = inv.InitialEstimate(make_row_controller(ctrl, params), x0[inp])
-            rms = mt.rms_table(_run(params, prof, dur, engine, s.dt, controller=c),
-                               s.t_start)
-            change = {k: 100.0 * (rms[k] / ref[k] - 1.0) for k in TABLE3_KEYS}
-            if inp == "periodic":
-                change["roll"] = None  # roll ≡ 0 up to round-off (z_r = z_l): no meaningful ratio
-            out[inp][key] = {"rms_x0_zero": ref, "rms_x0_true": rms, "change_pct": change}
-    # Claim 7 (periodic: Semiactive about 50 % below Passive On) with the true initial estimate.
-    claim7 = {}
-    for key, _ in ctrl_rows:
-        cid = f"periodic-{key}-half-of-on"
-        before = next(c for c in cl.periodic_claims(per["rms"], key) if c["id"] == cid)
-        after = next(c for c in cl.periodic_claims(
-            {**per["rms"], key: out["periodic"][key]["rms_x0_true"]}, key) if c["id"] == cid)
-        claim7[key] = {"id": cid, "status_x0_zero": before["status"], "status_x0_true": after["status"],
-                       "reductions_x0_zero": before["numbers"]["reductions"],
-                       "reductions_x0_true": after["numbers"]["reductions"]}
-    out["claim7"] = claim7
+            changes[inp][e.row] = _estimate_change(params, s, engine, e.name, x0[inp], prof, dur,
+                                                   refs[e.row], inp == "periodic")
+    claim7 = _claim7(per, {row: c.rms_x0_true for row, c in changes["periodic"].items()})
     log("investigation: initial estimate done")
+    return InitialEstimateCheck(
+        engine=engine, seed=s.seeds[0], x0_periodic=x0["periodic"].tolist(),
+        x0_random_max=float(np.max(np.abs(x0["random"]))),
+        durations_s={"periodic": s.periodic_duration, "random": s.duration},
+        periodic=changes["periodic"], random=changes["random"], time_constants_s=taus,
+        claim7=claim7)
+
+
+def _estimate_change(params: Params, s: Settings, engine: str, mode: str, x0, prof, dur: float,
+                     ref: dict, periodic: bool) -> EstimateChange:
+    """The run of controller ``mode`` with x̂(0) = ``x0`` against the table's run ``ref``."""
+    c = inv.InitialEstimate(make_row_controller(mode, params), x0)
+    rms = mt.rms_table(_run(params, prof, dur, engine, s.dt, controller=c), s.t_start)
+    change = {k: 100.0 * (rms[k] / ref[k] - 1.0) for k in TABLE3_KEYS}
+    if periodic:
+        change["roll"] = None  # roll ≡ 0 up to round-off (z_r = z_l): no meaningful ratio
+    return EstimateChange(rms_x0_zero=ref, rms_x0_true=rms, change_pct=change)
+
+
+def _claim7(per: PeriodicResult, rms_x0_true: dict) -> dict[str, Claim7Check]:
+    """Claim 7 (periodic: Semiactive about 50 % below Passive On) with the true initial estimate."""
+    out = {}
+    for row, rms in rms_x0_true.items():
+        cid = f"periodic-{row}-half-of-on"
+        before = next(c for c in cl.periodic_claims(per.rms, row) if c.id == cid)
+        after = next(c for c in cl.periodic_claims({**per.rms, row: rms}, row) if c.id == cid)
+        out[row] = Claim7Check(id=cid, status_x0_zero=before.status, status_x0_true=after.status,
+                               reductions_x0_zero=before.numbers["reductions"],
+                               reductions_x0_true=after.numbers["reductions"])
     return out
 
 
 # --------------------------------------------------------------------------------------------
+# Claims, figures, files
+# --------------------------------------------------------------------------------------------
 
-def _figures(out: Path, rnd: dict, per: dict, demo: dict, invest: dict | None) -> list[str]:
+def _check_claims(rnd: RandomTable, per: PeriodicResult, demo: dict):
+    """The paper's claims on the paper-exact row; the further controlled rows, for information."""
+    seeds_rms = rnd.seed_rms
+    claims = cl.random_claims(rnd.rms, seeds_rms, PAPER_SEMIACTIVE)
+    claims += cl.periodic_claims(per.rms, PAPER_SEMIACTIVE)
+    claims += cl.energy_claims(*_energy_inputs(rnd, per))
+    claims.append(cl.figure4_claim(demo["rms_error"]))
+    further = {row: cl.random_claims(rnd.rms, seeds_rms, row) + cl.periodic_claims(per.rms, row)
+               for row in controlled_rows() if row != PAPER_SEMIACTIVE}
+    return claims, further
+
+
+def _energy_inputs(rnd: RandomTable, per: PeriodicResult) -> tuple[dict, dict, float]:
+    """Mean damper power (largest over seeds) and infeasible shares of the MR rows, and the
+    Passive row's viscous-force share (the sign check) for :func:`claims.energy_claims`."""
+    mr = {k: v for k, v in rnd.per_seed.items() if v[0].mr}
+    power = {"random": {k: list(np.max([r.power for r in v], axis=0)) for k, v in mr.items()},
+             "periodic": {k: v.power for k, v in per.summary.items() if v.mr}}
+    infeas = {"random": {k: float(np.mean([r.infeasible for r in v])) for k, v in mr.items()},
+              "periodic": {k: v.infeasible for k, v in per.summary.items() if v.mr}}
+    viscous = float(np.mean([r.infeasible for r in rnd.per_seed["passive"]]))
+    return power, infeas, viscous
+
+
+def _figures(out: Path, rnd: RandomTable, per: PeriodicResult, demo: dict,
+             invest: Investigation | None) -> list[str]:
     d = out / "figures"
-    four = {k: rnd["psds"][k] for k in PAPER_ROWS}
-    four_best = {**four, BEST_ROW: rnd["psds"][BEST_ROW]}
-    res4 = {k: rnd["results"][k] for k in PAPER_ROWS}
+    four = {k: rnd.psds[k] for k in PAPER_ROWS}
+    four_best = {**four, BEST_ROW: rnd.psds[BEST_ROW]}
+    res4 = {k: rnd.results[k] for k in PAPER_ROWS}
+    pair = ("semiactive", BEST_ROW)
     files = [
         fg.figure4(demo, d / "fig4_damper_controller.png"),
         fg.figure_psd_carbody(four_best, d / "fig5_psd_carbody.png"),
         fg.figure_passenger(four_best, res4, "fr", d / "fig6_passenger_fr.png", fig_no=6),
         fg.figure_passenger(four_best, res4, "rl", d / "fig7_passenger_rl.png", fig_no=7),
-        fg.figure_force_voltage({k: rnd["results"][k] for k in ("semiactive", BEST_ROW)},
-                                d / "fig8_force_voltage_random.png",
+        fg.figure_force_voltage({k: rnd.results[k] for k in pair}, d / "fig8_force_voltage_random.png",
                                 "Figure 8 — damper lr (MRD_szlr), random input"),
-        fg.figure_periodic_carbody({k: per["results"][k] for k in (*PAPER_ROWS, BEST_ROW)},
+        fg.figure_periodic_carbody({k: per.results[k] for k in (*PAPER_ROWS, BEST_ROW)},
                                    d / "fig9_periodic_carbody.png"),
-        fg.figure_force_voltage({k: per["results"][k] for k in ("semiactive", BEST_ROW)},
+        fg.figure_force_voltage({k: per.results[k] for k in pair},
                                 d / "fig10_force_voltage_periodic.png",
                                 "Figure 10 — damper lr (MRD_szlr), periodic input"),
     ]
     if invest is not None:
         files += [
-            fg.figure_level_sweep(invest["level_sweep"], d / "figA_level_sweep.png"),
-            fg.figure_damper_range(invest["_eq"], invest["_marks"], d / "figB_damper_range.png"),
-            fg.figure_estimator(invest["_tracks"], d / "figC_estimator.png"),
+            fg.figure_level_sweep(invest.level_sweep, d / "figA_level_sweep.png"),
+            fg.figure_damper_range(invest.equivalent_damping, _rate_marks(invest, per),
+                                   d / "figB_damper_range.png"),
+            fg.figure_estimator(invest.estimator, d / "figC_estimator.png"),
         ]
     return [str(Path(f).relative_to(out)) for f in files]
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items() if not str(k).startswith("_")}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+def _rate_marks(invest: Investigation, per: PeriodicResult) -> dict[str, float]:
+    """Passive On deflection-rate amplitudes (√2·RMS, m/s) marked on the damper-range figure."""
+    on, lv = invest.level_sweep.rows["passive_on"], invest.level_sweep.levels
+    return {"Passive On, calibrated level (√2·RMS)": math.sqrt(2) * on[0].rate_rms,
+            f"Passive On, ×{lv[-1]:g} level": math.sqrt(2) * on[-1].rate_rms,
+            "Passive On, periodic input": math.sqrt(2) * per.summary["passive_on"].rate_rms}
+
+
+def _write_files(out: Path, r: ReproductionResult, params: Params, quick: bool) -> None:
+    (out / "table3.json").write_text(json.dumps(jsonable(r.table3), indent=2))
+    (out / "table3.md").write_text(report.table3_markdown(r.table3, r.calibration, r.engine, r.settings))
+    (out / "report.md").write_text(report.report_markdown(r))
+    (out / "results.json").write_text(json.dumps(jsonable(r), indent=2))
+    (out / "manifest.json").write_text(json.dumps(jsonable(_manifest(r, params, quick)), indent=2))
+
+
+def _manifest(r: ReproductionResult, params: Params, quick: bool) -> dict:
+    s, rows = r.settings, row_keys()
+    n_steps = int(round(s.duration / s.dt)) * len(s.seeds) * len(rows) + \
+        int(round(s.periodic_duration / s.dt)) * len(rows)
+    return manifest({"command": "reproduce", "quick": quick, "rows": list(rows),
+                     "seeds": list(s.seeds), "spectrum": s.spectrum, "level": r.calibration.level,
+                     "level_spectral": r.calibration.level_spectral, "duration_s": s.duration,
+                     "periodic_duration_s": s.periodic_duration, "control_dt_s": CONTROL_DT,
+                     "settle_s": s.t_start, "investigation_engine": INVESTIGATION_ENGINE},
+                    engine=r.engine, params=params, seed=None, n_steps=n_steps, dt=s.dt,
+                    command=None, wall_time=r.wall_time_s)
 
 
 def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Params | None = None,
-              progress: bool = True, settings: Settings | None = None) -> dict:
+              progress: bool = True, settings: Settings | None = None) -> ReproductionResult:
     """Reproduce Table 3 and Figures 4–10 of Liao & Wang (2003) and check the paper's claims.
 
     Parameters
@@ -418,10 +527,12 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
 
     Returns
     -------
-    dict
-        The table3 dict (``rms``, ``paper``, ``spread``; SI) plus ``claims`` (list of records
-        with ``id``, ``claim``, ``status`` PASS/FAIL/REPORTED, ``evidence``), ``calibration``,
-        ``periodic`` (RMS per row), ``best_row``, ``best_vs_on`` (%), ``wall_time_s``.
+    ReproductionResult
+        Every measured number, typed (:mod:`railmr_mj.reproduction.results`). ``result[key]``
+        gives the dict of before: the table3 dict (``rms``, ``paper``, ``spread``; SI) plus
+        ``claims`` (list of records with ``id``, ``claim``, ``status`` PASS/FAIL/REPORTED,
+        ``kind``, ``passed``, ``evidence``), ``calibration``, ``periodic`` (RMS per row),
+        ``best_row``, ``best_vs_on`` (%), ``wall_time_s``, ``out``.
     """
     t0 = time.perf_counter()
     s = settings or (QUICK if quick else FULL)
@@ -432,65 +543,22 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     log(f"engine {engine}, {len(s.seeds)} seeds × {s.duration:g} s ({'quick' if quick else 'full'})")
 
     cal = _calibrate(params, s, log)
-    level = cal["level"]
-    rnd = _random_table(params, s, level, engine, log)
+    rnd = _random_table(params, s, cal.level, engine, log)
     per = _periodic(params, s, engine, log)
     demo = figure4_demo(params)
-    invest = (_investigate(params, s, level, cal["level_spectral"], per, log)
-              if s.investigation else None)
-    if invest is not None:
-        invest["initial_estimate"] = _initial_estimate(params, s, level, engine, per, rnd, log)
-        invest["wheelset_readings"] = inv.wheelset_readings(params, s.spectrum)
-        invest["wheelset_dp_over_a"] = params.vehicle.dp / params.vehicle.a
-
-    table3 = {"rms": rnd["rms"], "paper": cl.PAPER_RMS, "spread": rnd["spread"]}
-    seeds_rms = {k: [r["rms"] for r in v] for k, v in rnd["per_seed"].items()}
-    claims = cl.random_claims(rnd["rms"], seeds_rms, "semiactive")
-    claims += cl.periodic_claims(per["rms"], "semiactive")
-    power = {"random": {k: list(np.max([r["power"] for r in v], axis=0))
-                        for k, v in rnd["per_seed"].items() if v[0]["mr"]},
-             "periodic": {k: v["power"] for k, v in per["summary"].items() if v["mr"]}}
-    infeas = {"random": {k: float(np.mean([r["infeasible"] for r in v]))
-                         for k, v in rnd["per_seed"].items() if v[0]["mr"]},
-              "periodic": {k: v["infeasible"] for k, v in per["summary"].items() if v["mr"]}}
-    viscous = float(np.mean([r["infeasible"] for r in rnd["per_seed"]["passive"]]))
-    claims += cl.energy_claims(power, infeas, viscous)
-    claims.append(cl.figure4_claim(demo["rms_error"]))
-    # The further rows against the same claims, for information.
-    extra_claims = {row: cl.random_claims(rnd["rms"], seeds_rms, row) + cl.periodic_claims(per["rms"], row)
-                    for row in controlled_rows() if row != "semiactive"}
-
-    best_vs_on = {k: mt.reduction(rnd["rms"][BEST_ROW][k], rnd["rms"]["passive_on"][k])
-                  for k in TABLE3_KEYS}
+    invest = _investigate(params, s, cal, rnd, per, engine, log) if s.investigation else None
+    claims, further = _check_claims(rnd, per, demo)
+    best_vs_on = {k: mt.reduction(rnd.rms[BEST_ROW][k], rnd.rms["passive_on"][k]) for k in TABLE3_KEYS}
     log("claims checked")
     figs = _figures(out, rnd, per, demo, invest) if s.figures else []
     log(f"{len(figs)} figures written")
 
-    wall = time.perf_counter() - t0
-    results = {
-        "settings": asdict(s), "engine": engine, "calibration": cal, "table3": table3,
-        "per_seed": {k: [{kk: vv for kk, vv in r.items()} for r in v] for k, v in rnd["per_seed"].items()},
-        "periodic": per["summary"], "periodic_profile": per["profile"],
-        "claims": claims, "claims_further_rows": extra_claims, "claims_summary": cl.summary(claims),
-        "best_row": BEST_ROW, "best_vs_on": best_vs_on, "figure4_rms_error": demo["rms_error"],
-        "investigation": invest, "figures": figs, "wall_time_s": wall,
-    }
-    (out / "table3.json").write_text(json.dumps(_jsonable(table3), indent=2))
-    (out / "table3.md").write_text(report.table3_markdown(table3, cal, engine, s))
-    (out / "report.md").write_text(report.report_markdown(_jsonable(results)))
-    (out / "results.json").write_text(json.dumps(_jsonable(results), indent=2))
-    rows = row_keys()
-    n_steps = int(round(s.duration / s.dt)) * len(s.seeds) * len(rows) + \
-        int(round(s.periodic_duration / s.dt)) * len(rows)
-    man = manifest({"command": "reproduce", "quick": quick, "rows": list(rows),
-                    "seeds": list(s.seeds), "spectrum": s.spectrum, "level": level,
-                    "level_spectral": cal["level_spectral"], "duration_s": s.duration,
-                    "periodic_duration_s": s.periodic_duration, "control_dt_s": CONTROL_DT,
-                    "settle_s": s.t_start, "investigation_engine": "analytic"},
-                   engine=engine, params=params, seed=None, n_steps=n_steps, dt=s.dt,
-                   command=None, wall_time=wall)
-    (out / "manifest.json").write_text(json.dumps(_jsonable(man), indent=2))
-    log(f"wrote {out} in {wall:.1f} s")
-    return {**_jsonable(table3), "claims": _jsonable(claims), "calibration": cal,
-            "periodic": _jsonable(per["rms"]), "best_row": BEST_ROW, "best_vs_on": best_vs_on,
-            "wall_time_s": wall, "out": str(out)}
+    result = ReproductionResult(
+        settings=s, engine=engine, calibration=cal, table3=Table3(rnd.rms, PAPER_RMS, rnd.spread),
+        random=rnd, periodic=per, claims=tuple(claims), claims_further_rows=further,
+        claims_summary=cl.summary(claims), best_row=BEST_ROW, best_vs_on=best_vs_on, figure4=demo,
+        investigation=invest, figures=tuple(figs), wall_time_s=time.perf_counter() - t0,
+        out=str(out))
+    _write_files(out, result, params, quick)
+    log(f"wrote {out} in {result.wall_time_s:.1f} s")
+    return result
