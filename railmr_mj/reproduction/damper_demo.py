@@ -55,6 +55,29 @@ def figure4_demo(
         (N, RMS of force − f_desired over t ≥ ``t_discard``) and ``t_discard`` (s).
     """
     p = default_params() if params is None else params
+    stride = _control_stride(duration, dt, control_dt)
+    t = np.arange(int(round(duration / dt)) + 1) * dt
+    x = AMPLITUDE * np.sin(OMEGA * t + PHASE)
+    xdot = AMPLITUDE * OMEGA * np.cos(OMEGA * t + PHASE)
+    f_desired = FORCE_AMPLITUDE * np.sin(OMEGA * t)
+    force, volts = _simulate(p, t, x, xdot, f_desired, dt, stride)
+
+    keep = t >= T_DISCARD - 1e-12
+    rms = {c: float(np.sqrt(np.mean((force[keep, j] - f_desired[keep]) ** 2)))
+           for j, c in enumerate(_CASES)}
+    return {
+        "t": t,
+        "x": x,
+        "f_desired": f_desired,
+        "force": {c: force[:, j] for j, c in enumerate(_CASES)},
+        "voltage": {c: volts[:, j] for j, c in enumerate(_CASES)},
+        "rms_error": rms,
+        "t_discard": T_DISCARD,
+    }
+
+
+def _control_stride(duration: float, dt: float, control_dt: float) -> int:
+    """Engine steps per control step; checks the three times."""
     if not (math.isfinite(duration) and duration > T_DISCARD):
         raise ValueError(f"duration must be > {T_DISCARD} s, got {duration!r}")
     if not (math.isfinite(dt) and dt > 0):
@@ -62,12 +85,13 @@ def figure4_demo(
     stride = round(control_dt / dt)
     if stride < 1 or abs(stride * dt - control_dt) > 1e-9 * control_dt:
         raise ValueError(f"control_dt ({control_dt!r} s) must be a whole multiple of dt ({dt!r} s)")
+    return stride
 
-    t = np.arange(int(round(duration / dt)) + 1) * dt
-    x = AMPLITUDE * np.sin(OMEGA * t + PHASE)
-    xdot = AMPLITUDE * OMEGA * np.cos(OMEGA * t + PHASE)
-    f_desired = FORCE_AMPLITUDE * np.sin(OMEGA * t)
 
+def _simulate(p: Params, t: np.ndarray, x: np.ndarray, xdot: np.ndarray, f_desired: np.ndarray,
+              dt: float, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """Three dampers on the same motion (Off, On, Equation 20): forces relative to rest (N) and
+    command voltages (V), shape (K, 3)."""
     vmax = p.damper_controller.vmax
     controller = DamperController(p.damper_controller)
     dampers = SpencerDampers(p.mr_damper, n=3)  # one damper per case, same motion
@@ -83,20 +107,7 @@ def figure4_demo(
         volts[i] = v
         if i + 1 < t.size:
             dampers.step(x[i], xdot[i], x[i + 1], xdot[i + 1], v, dt)
-
-    keep = t >= T_DISCARD - 1e-12
-    rms = {c: float(np.sqrt(np.mean((force[keep, j] - f_desired[keep]) ** 2)))
-           for j, c in enumerate(_CASES)}
-    return {
-        "t": t,
-        "x": x,
-        "f_desired": f_desired,
-        "force": {c: force[:, j] for j, c in enumerate(_CASES)},
-        "voltage": {c: volts[:, j] for j, c in enumerate(_CASES)},
-        "rms_error": rms,
-        "t_discard": T_DISCARD,
-    }
-
+    return force, volts
 
 if __name__ == "__main__":
     result = figure4_demo()
