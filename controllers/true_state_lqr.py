@@ -13,7 +13,7 @@ from controllers.comfort_lqg import comfort_gain
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import Params
 
-__all__ = ["TrueStateLQR", "make_comfort"]
+__all__ = ["TrueStateLQR", "TrueStateLQG", "make_comfort"]
 
 
 class TrueStateLQR:
@@ -57,3 +57,40 @@ def make_comfort(params: Params, dt: float, wheelset_input: str) -> TrueStateLQR
     """Registry factory: the comfort LQR gain (``controllers.comfort_lqg``) on the true state."""
     ss = state_space(build_matrices(params, "mr", wheelset_input))
     return TrueStateLQR(comfort_gain(ss, passenger_matrix(params)), dt=dt)
+
+
+class TrueStateLQG:
+    """REFERENCE wrapper: an LQG controller whose desired force uses the true state.
+
+    The control port hands the true state x (18,) to :meth:`observe_state`; the wrapped
+    :class:`controllers.lqg.LQGController` (or subclass) uses it through its ``oracle_state``
+    hook, so the same Equation 20 voltages follow. Its estimator still runs (for comparison).
+    Works on every engine: the state is the engine's own.
+    """
+
+    reads_true_state = True
+
+    def __init__(self, controller) -> None:
+        if controller.oracle_state is not None:
+            raise ValueError("controller already has an oracle_state")
+        self.inner = controller
+        self.dt = controller.dt
+        controller.oracle_state = self._state
+        self._x = np.zeros(18)
+
+    def _state(self, t: float) -> np.ndarray:
+        return self._x
+
+    def observe_state(self, t: float, x: np.ndarray) -> None:
+        self._x = np.asarray(x, dtype=float)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self._x = np.zeros(18)
+
+    def step(self, t: float, accelerations: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        return self.inner.step(t, accelerations, forces)
+
+    @property
+    def desired_force(self) -> np.ndarray | None:
+        return self.inner.desired_force

@@ -9,7 +9,9 @@ run as the compiled kernel of the same law.
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,10 +19,14 @@ import pytest
 from controllers.registry import make_controller
 from railmr_mj.model.params import default_params
 from railmr_mj.model.track import random_track_for_run
-from railmr_mj.reproduction.investigation import force_law_run
 from railmr_mj.sim.devices import DEVICES, KERNEL_PYTHON, DeviceError, register_device
 from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
+
+_STEPPER = importlib.util.spec_from_file_location(
+    "force_law_stepper", Path(__file__).parent / "golden" / "force_law_stepper.py")
+stepper = importlib.util.module_from_spec(_STEPPER)
+_STEPPER.loader.exec_module(stepper)
 
 DURATION = 2.0
 T_START = 0.5
@@ -132,7 +138,8 @@ def test_device_combinations_checked():
 @pytest.mark.parametrize("law,device", [("active", "ideal-force"), ("semiactive", "ideal-semiactive")])
 def test_ideal_devices_reproduce_the_investigations_force_law(engine, law, device):
     """The registered bound ``ideal-active`` (true-state comfort LQR) on an ideal device, as an
-    ordinary run, against the investigation's independent stepper (force_law_run). The device
+    ordinary run, against the investigation's former independent stepper (frozen in
+    tests/golden/force_law_stepper.py). The device
     applies each command one engine step later (1 ms here); force_law_run applies it at once.
     Measured: ≤ 0.9 % apart on 5 s runs; on this 2 s run ≤ 1.4 % (roll, ideal semiactive, the
     law most sensitive to the delay), so 2 %."""
@@ -140,6 +147,6 @@ def test_ideal_devices_reproduce_the_investigations_force_law(engine, law, devic
     sc = Scenario(params=P, profile=PROFILE, duration=DURATION, mode="controlled",
                   controller=ctrl, device=device, dt=1e-3)
     got = simulate(sc, engine=engine).rms(T_START)
-    ref = force_law_run(P, PROFILE, DURATION, ctrl.K, law=law, dt=1e-3, t_start=T_START)
+    ref = stepper.force_law_run(P, PROFILE, DURATION, ctrl.K, law=law, dt=1e-3, t_start=T_START)
     for key in ("vertical", "pitch", "roll", "fr", "fl", "rr", "rl"):
         assert got[key] == pytest.approx(ref[key], rel=2e-2), key

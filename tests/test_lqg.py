@@ -27,6 +27,7 @@ from controllers.lqg import (
     lqr_gain,
     paper_weights,
 )
+from controllers.true_state_lqr import TrueStateLQG
 from railmr_mj.model.analytic import build_matrices, state_space
 from railmr_mj.model.track import random_track_for_run
 from railmr_mj.sim.scenario import Scenario
@@ -268,7 +269,11 @@ class _Recorder:
 
     def __init__(self, ctrl) -> None:
         self.ctrl, self.dt = ctrl, ctrl.dt
+        self.reads_true_state = getattr(ctrl, "reads_true_state", False)
         self.t, self.xhat = [], []
+
+    def observe_state(self, t, x) -> None:
+        self.ctrl.observe_state(t, x)
 
     def reset(self) -> None:
         self.ctrl.reset()
@@ -300,16 +305,14 @@ def test_paper_estimator_does_not_track_and_correlated_one_does(p):
     """The paper's CARE treats the rails' direct feed into the truck accelerations (H w) as
     sensor noise of intensity Rf = I; its estimate of the car-body velocities is off by more
     than the velocities themselves. Modelling that correlation tracks them within 10 %. The
-    oracle controller (true state, a diagnostics shadow plant) sees the Result's state exactly."""
-    from railmr_mj.reproduction.investigation import OracleLQG
-
+    oracle controller (true state, through the control port) sees the Result's state exactly."""
     duration = 6.0
     prof = random_track_for_run("fra6", duration, p.vehicle, seed=1, level=0.04)
     runs, recs = {}, {}
     variants = {
         "paper": lambda: LQGController(p, dt=DT),
         "correlated": lambda: LQGController(p, dt=DT, noise_correlation="include", hold="foh"),
-        "oracle": lambda: OracleLQG(LQGController, p, prof, duration, dt=5e-4),
+        "oracle": lambda: TrueStateLQG(LQGController(p, dt=5e-4)),
     }
     for name, make in variants.items():
         rec = _Recorder(make())
@@ -323,7 +326,7 @@ def test_paper_estimator_does_not_track_and_correlated_one_does(p):
           f"car displacements: paper {paper_d:.2f}, correlated {corr_d:.2f}")
     assert paper_v > 1.0 and corr_v < 0.1
     assert paper_d > 1.0 and corr_d < 0.5
-    # The oracle shadow plant reproduces the engine's state at every control instant.
+    # The oracle sees the engine's own state at every control instant.
     oracle = recs["oracle"].ctrl
     r = runs["oracle"]
     assert np.allclose(oracle._x, np.hstack([r.q, r.qd])[int(round(recs["oracle"].t[-1] / r.dt))],

@@ -15,6 +15,7 @@ import pytest
 from controllers.comfort_lqg import ComfortLQGController, comfort_gain
 from controllers.lqg import LQGController
 from controllers.registry import CONTROL_DT, MODES, ModeEntry
+from controllers.true_state_lqr import TrueStateLQG
 from railmr_mj.analysis import metrics as mt
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import default_params
@@ -24,7 +25,6 @@ from railmr_mj.reproduction import reproduce as rp
 from railmr_mj.reproduction.claims import random_claims
 from railmr_mj.reproduction.investigation import (
     InitialEstimate,
-    OracleLQG,
     calibrated_level_spectral,
     true_initial_state,
     wheelset_readings,
@@ -264,21 +264,27 @@ def test_rms_table_matches_result(short_runs):
 
 # --- diagnostics ----------------------------------------------------------------------------
 
-def test_oracle_shadow_is_exact():
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+def test_true_state_lqg_sees_the_engines_state(engine):
+    """The true-state wrapper gets, at each control instant, exactly the Result's state."""
     p = default_params()
     prof = random_track_for_run("fra6", 1.0, p.vehicle, seed=1, level=0.04)
-    oc = OracleLQG(LQGController, p, prof, 1.0, 5e-4)
+    oc = TrueStateLQG(LQGController(p, dt=1e-3))
     seen = []
     inner = oc.inner.step
 
     def spy(t, a, f):
-        seen.append(oc._x.copy())
+        seen.append((t, oc._x.copy()))
         return inner(t, a, f)
 
     oc.inner.step = spy
-    res = simulate(Scenario(params=p, profile=prof, duration=1.0, mode="controlled", controller=oc))
-    x = np.hstack([res.q, res.qd])[: len(seen)]
-    assert np.max(np.abs(np.array(seen) - x)) <= 1e-12 * np.max(np.abs(x))
+    res = simulate(Scenario(params=p, profile=prof, duration=1.0, mode="controlled", controller=oc),
+                   engine=engine)
+    x = np.hstack([res.q, res.qd])
+    k = np.rint(np.array([t for t, _ in seen]) / res.dt).astype(int)
+    assert len(seen) == 1000 and np.array_equal(np.array([v for _, v in seen]), x[k])
+    # and the desired force is −K x of that state, not of the estimate
+    np.testing.assert_allclose(res.force_desired[k[-1]], -(oc.inner.K @ x[k[-1]]), rtol=1e-12)
 
 
 def test_spectral_calibration_matches_time_domain():

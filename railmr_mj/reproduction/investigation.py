@@ -7,17 +7,16 @@ answer the questions of the report's investigation section:
 * :func:`spectral_rms` — exact ensemble RMS of the Table 3 quantities for a random track, by the
   spectral integral over the linear model (passive, or any full-state linear force law with an
   ideal actuator); also the calibration cross-check.
-* :class:`OracleLQG` — an LQG controller whose desired force uses the *true* state, supplied by a
-  shadow copy of the analytic engine's exact discretisation (exact on the analytic engine when
-  the control step equals the engine step).
+* true-state controllers are ordinary runs: :class:`controllers.true_state_lqr.TrueStateLQG`
+  gets the engine's own state through the control port.
 * :func:`estimator_tracking` — replay a controller's estimator on a finished run and compare x̂
   with the true q, q̇; :func:`feedthrough_share` — how large the rail's direct feed-through H·w
   is in each measured acceleration.
 * :func:`observability` — rank of the observability matrix and, per state, how much the
   accelerations reduce its uncertainty (steady Kalman covariance / prior covariance).
 * :func:`closed_loop_modes` — damping ratios of the car-body modes for a gain K.
-* :func:`force_law_run` — the linear vehicle with an ideal force device (active, ideal
-  semiactive, or a semiactive band c_lo·|δ̇| ≤ |f| ≤ c_hi·|δ̇|), true-state feedback.
+* :func:`device_run` — an ordinary run with an ideal damper device (``ideal-force``, or
+  ``ideal-semiactive`` with an optional band c_lo·|δ̇| ≤ |f| ≤ c_hi·|δ̇|), true-state feedback.
 * :func:`damper_envelope` — the forces the Spencer damper would give at 0 V and at Vmax along a
   run's deflection history, and where the desired force lies against them.
 * :func:`equivalent_damping` — the Spencer damper's energy-equivalent viscous coefficient against
@@ -37,6 +36,8 @@ import numpy as np
 import scipy.linalg
 
 from controllers.lqg import kalman_gain
+from controllers.true_state_lqr import TrueStateLQR
+from railmr_mj.analysis.metrics import infeasible_share, rms_table
 from railmr_mj.model.analytic import (
     StateSpace,
     build_matrices,
@@ -48,18 +49,18 @@ from railmr_mj.model.mr_damper import SpencerDampers
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import RailProfile, spectrum_psd, wheelset_inputs, wheelset_offsets
 from railmr_mj.reproduction.paper_table3 import PAPER_RMS, TARGET_VERTICAL
-from railmr_mj.sim.engines.analytic import discretize_foh
+from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 from railmr_mj.vocabulary import COORDINATES, STATE_NAMES, TABLE3_KEYS
 
 __all__ = [
     "spectral_rms",
     "calibrated_level_spectral",
-    "OracleLQG",
     "estimator_tracking",
     "feedthrough_share",
     "observability",
     "closed_loop_modes",
-    "force_law_run",
+    "device_run",
     "damper_envelope",
     "equivalent_damping",
     "true_initial_state",
@@ -167,73 +168,6 @@ def wheelset_readings(params: Params, spectrum: str = "fra6",
         out[reading] = {"level": level, "rms": rms,
                         "ratio_to_paper": {k: rms[k] / PAPER_RMS["passive"][k] for k in TABLE3_KEYS}}
     return out
-
-
-# --------------------------------------------------------------------------------------------
-# True-state ("oracle") LQG
-# --------------------------------------------------------------------------------------------
-
-class OracleLQG:
-    """DIAGNOSTIC controller: an LQG controller fed the true state of the analytic engine.
-
-    A shadow copy of the analytic engine's linear plant (same exact FOH discretisation, same
-    track samples, same equilibrium start) is advanced with the measured damper forces, which
-    the engine holds over each step. With ``dt`` equal to the engine step it reproduces the
-    engine's state exactly; the wrapped controller's estimator still runs (for comparison).
-
-    Parameters
-    ----------
-    controller_cls : type
-        :class:`controllers.lqg.LQGController` or a subclass; built with ``oracle_state``.
-    params : Params
-    profile : RailProfile
-    duration : float
-        Run length (s).
-    dt : float
-        Control step = engine step (s).
-    wheelset_input : str
-    **kw
-        Passed to ``controller_cls``.
-    """
-
-    def __init__(self, controller_cls, params: Params, profile: RailProfile, duration: float,
-                 dt: float, wheelset_input: str = "paper", **kw) -> None:
-        mat = build_matrices(params, "mr", wheelset_input)
-        ss = state_space(mat)
-        self.dt = float(dt)
-        n = int(round(duration / dt))
-        t = np.arange(n + 1) * dt
-        w1, w1d = wheelset_inputs(profile, t, params.vehicle)
-        self._W = np.hstack([w1, w1d])
-        self._Phi, self._Gu, self._Gw0, self._Gw1 = discretize_foh(ss.A, ss.B, ss.G, dt)
-        self._x0 = np.concatenate([np.linalg.solve(mat.K, mat.Fw[:, :8] @ w1[0]), np.zeros(9)])
-        self.inner = controller_cls(params, dt=dt, wheelset_input=wheelset_input,
-                                    oracle_state=self._state, **kw)
-        self.reset()
-
-    def _state(self, t: float) -> np.ndarray:
-        return self._x
-
-    def reset(self) -> None:
-        self.inner.reset()
-        self._x = self._x0.copy()
-        self._k = 0
-        self._u = None
-
-    def step(self, t: float, accelerations: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        k = int(round(t / self.dt))
-        while self._k < k:  # advance the shadow plant to t with the held force
-            j = self._k
-            W = self._W
-            self._x = (self._Phi @ self._x + self._Gu @ self._u + self._Gw0 @ W[j]
-                       + self._Gw1 @ (W[j + 1] - W[j]))
-            self._k += 1
-        self._u = np.array(forces, dtype=float)
-        return self.inner.step(t, accelerations, forces)
-
-    @property
-    def desired_force(self):
-        return self.inner.desired_force
 
 
 # --------------------------------------------------------------------------------------------
@@ -439,17 +373,15 @@ def closed_loop_modes(params: Params, K: np.ndarray | None, config: str = "mr") 
 # Ideal force devices
 # --------------------------------------------------------------------------------------------
 
-def force_law_run(params: Params, profile: RailProfile, duration: float, K: np.ndarray,
-                  law: str = "active", c_lo: float = 0.0, c_hi: float = math.inf,
-                  dt: float = 1e-3, t_start: float = 1.0) -> dict:
-    """DIAGNOSTIC: the linear "mr" vehicle with an ideal force device, u_d = −K x (true state).
+def device_run(params: Params, profile: RailProfile, duration: float, K: np.ndarray,
+               device: str = "ideal-force", c_lo: float = 0.0, c_hi: float = math.inf,
+               dt: float = 1e-3, t_start: float = 1.0) -> dict:
+    """DIAGNOSTIC: an ordinary analytic-engine run of u_d = −K x (true state) on an ideal device.
 
-    Laws (force on the car body, held over each step):
-    * ``"active"``: u = u_d (an actuator that can also inject energy);
-    * ``"semiactive"``: u = u_d where u_d·δ̇ < 0, else 0 (ideal semiactive: any dissipative
-      force, zero force when off);
-    * ``"band"``: a semiactive device whose force lies between c_lo·|δ̇| and c_hi·|δ̇| (N·s/m),
-      opposing δ̇, as close to u_d as that band allows.
+    ``device``: ``"ideal-force"`` (u = u_d, it can also inject energy) or ``"ideal-semiactive"``
+    (u = u_d where it opposes δ̇, else 0; with c_lo/c_hi (N·s/m) the force magnitude is kept in
+    c_lo·|δ̇| … c_hi·|δ̇|). Engine and control step ``dt`` (s); each command acts from the next
+    step (``railmr_mj.sim.devices``).
 
     Returns
     -------
@@ -457,44 +389,15 @@ def force_law_run(params: Params, profile: RailProfile, duration: float, K: np.n
         Table 3 RMS (m/s², rad/s²), ``force`` RMS (N), ``power`` (mean u·δ̇, W, per damper) and
         ``infeasible`` (share of samples with u_d·δ̇ > 0).
     """
-    mat = build_matrices(params, "mr")
-    ss = state_space(mat)
-    Phi, Gu, Gw0, Gw1 = discretize_foh(ss.A, ss.B, ss.G, dt)
-    n = int(round(duration / dt))
-    t = np.arange(n + 1) * dt
-    w1, w1d = wheelset_inputs(profile, t, params.vehicle)
-    W = np.hstack([w1, w1d])
-    S = mat.Fu.T
-    X = np.zeros((n + 1, 18))
-    X[0, :9] = np.linalg.solve(mat.K, mat.Fw[:, :8] @ w1[0])
-    U = np.zeros((n + 1, 4))
-    Ud = np.zeros((n + 1, 4))
-    K = np.asarray(K, float)
-    for k in range(n + 1):
-        x = X[k]
-        ud = -(K @ x)
-        rate = S @ x[9:]
-        if law == "active":
-            u = ud
-        elif law == "semiactive":
-            u = np.where(ud * rate < 0, ud, 0.0)
-        elif law == "band":
-            mag = np.clip(np.abs(ud) * (ud * rate < 0), c_lo * np.abs(rate), c_hi * np.abs(rate))
-            u = -np.sign(rate) * mag
-        else:
-            raise ValueError(f"unknown law {law!r}")
-        U[k], Ud[k] = u, ud
-        if k < n:
-            X[k + 1] = Phi @ x + Gu @ u + Gw0 @ W[k] + Gw1 @ (W[k + 1] - W[k])
-    qdd = X @ ss.Co.T + U @ ss.D.T + W @ ss.H.T
-    pas = qdd @ passenger_matrix(params).T
-    keep = t >= t_start - 1e-12
-    sig = np.column_stack([qdd[:, :3], pas])[keep]
-    out = dict(zip(TABLE3_KEYS, map(float, np.sqrt(np.mean(sig**2, axis=0)))))
-    rate = X[:, 9:] @ S.T
-    out["force"] = float(np.sqrt(np.mean(U[keep] ** 2)))
-    out["power"] = np.mean(U[keep] * rate[keep], axis=0).tolist()
-    out["infeasible"] = float(np.mean(Ud[keep] * rate[keep] > 0))
+    options = () if device == "ideal-force" else (("c_min", c_lo), ("c_max", c_hi))
+    sc = Scenario(params=params, profile=profile, duration=duration, mode="controlled",
+                  controller=TrueStateLQR(K, dt=dt), dt=dt, device=device, device_options=options)
+    res = simulate(sc, engine="analytic")
+    w = res.window(t_start)
+    out = rms_table(res, t_start)
+    out["force"] = float(np.sqrt(np.mean(res.force[w] ** 2)))
+    out["power"] = np.mean(res.force[w] * res.deflection_rate[w], axis=0).tolist()
+    out["infeasible"] = infeasible_share(res.force_desired[w], res.deflection_rate[w])
     return out
 
 

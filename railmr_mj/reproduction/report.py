@@ -348,8 +348,8 @@ def _devices_section(inv: Investigation) -> list[str]:
     dev = inv.ideal_devices
     ref = dev.passive_on
     out = ["### 5. Could any device of this size reach the paper's reductions?\n"]
-    out.append("Same gains, true state, the linear vehicle with an idealised force device "
-               "(`investigation.force_law_run`; seed "
+    out.append("Same gains, true state, ordinary analytic runs with an ideal damper device "
+               "(`--device ideal-force` / `ideal-semiactive`, `investigation.device_run`; seed "
                f"{inv.seed}, {inv.duration:g} s, calibrated level). Bands: a semiactive device "
                "whose force opposes δ̇ with magnitude between the lower and upper coefficient times "
                "|δ̇|, where c_Off and c_On are the effective damping RMS(f)/RMS(δ̇) of our Passive Off "

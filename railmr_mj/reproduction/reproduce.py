@@ -41,6 +41,7 @@ import numpy as np
 from controllers.comfort_lqg import ComfortLQGController, comfort_gain
 from controllers.lqg import LQGController, lqr_gain, paper_weights
 from controllers.registry import CONTROL_DT, ModeEntry
+from controllers.true_state_lqr import TrueStateLQG
 from railmr_mj.analysis import metrics as mt
 from railmr_mj.apps.manifest import manifest
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
@@ -287,7 +288,7 @@ def _sweep_runs(params: Params, s: Settings, prof) -> dict:
     dur, eng = s.sweep_duration, INVESTIGATION_ENGINE
     runs = {e.row: _run_row(params, e, prof, dur, eng, s.dt) for e in reproduction_rows()}
     for key, cls in ((ORACLE_PAPER, LQGController), (ORACLE_COMFORT, ComfortLQGController)):
-        oc = inv.OracleLQG(cls, params, prof, dur, s.dt)
+        oc = TrueStateLQG(cls(params, dt=s.dt))  # control step = engine step, as before
         runs[key] = _run(params, prof, dur, eng, s.dt, controller=oc)
     return runs
 
@@ -337,12 +338,12 @@ def _ideal_devices(params: Params, prof, s: Settings, sweep: LevelSweep, gains: 
                    c_eff: EffectiveDamping) -> IdealDevices:
     """Ideal devices with the same gains, true state: what a force of this size could do.
     References: the same profile's Passive On and real comfort row (time domain)."""
-    laws = ((ACTUATOR, "active", 0, math.inf), (IDEAL_SEMIACTIVE, "semiactive", 0, math.inf),
-            (BAND_0_ON, "band", 0.0, c_eff.passive_on),
-            (BAND_OFF_ON, "band", c_eff.passive_off, c_eff.passive_on))
-    runs = tuple(DeviceRun(g, device, inv.force_law_run(params, prof, s.sweep_duration, K, law, lo,
-                                                        hi, t_start=s.t_start))
-                 for g, K in gains.items() for device, law, lo, hi in laws)
+    laws = ((ACTUATOR, "ideal-force", 0, math.inf), (IDEAL_SEMIACTIVE, "ideal-semiactive", 0, math.inf),
+            (BAND_0_ON, "ideal-semiactive", 0.0, c_eff.passive_on),
+            (BAND_OFF_ON, "ideal-semiactive", c_eff.passive_off, c_eff.passive_on))
+    runs = tuple(DeviceRun(g, label, inv.device_run(params, prof, s.sweep_duration, K, device, lo,
+                                                    hi, t_start=s.t_start))
+                 for g, K in gains.items() for label, device, lo, hi in laws)
     return IdealDevices(passive_on=sweep.rows["passive_on"][0].rms,
                         real_comfort=sweep.rows[COMFORT_ROW][0].rms, runs=runs)
 

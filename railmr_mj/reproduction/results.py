@@ -282,9 +282,9 @@ class CarBodyModes:
 
 @dataclass(frozen=True)
 class DeviceRun:
-    """The linear vehicle with an ideal force device (``investigation.force_law_run``): gains
+    """A run with an ideal damper device (``investigation.device_run``): gains
     (:data:`PAPER_GAINS`, :data:`COMFORT_GAINS`) and device (:data:`ACTUATOR`, …); ``result`` is
-    force_law_run's dict (Table 3 RMS, ``force``, ``power``, ``infeasible``)."""
+    device_run's dict (Table 3 RMS, ``force``, ``power``, ``infeasible``)."""
 
     gains: str
     device: str
