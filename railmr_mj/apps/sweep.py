@@ -38,7 +38,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from railmr_mj.analysis.metrics import METRICS, metric_units
+from railmr_mj.analysis.metrics import METRICS, metric_units, rms_group
 from railmr_mj.apps.manifest import manifest
 from railmr_mj.apps.run_args import CommandError, parse_run_command
 from railmr_mj.apps.sweep_spec import (  # noqa: F401  (re-exported: the sweep API lives here)
@@ -74,13 +74,13 @@ __all__ = [
 def simulate_case(case: Case):
     """Run one case exactly as ``railmr run`` with its replay command does (the same RunSpec).
 
-    Returns (Result, Params used, RMS dict, t_start) (``tests/test_sweep.py`` also checks the
-    RMS values against ``railmr run --json`` bit for bit).
+    Returns (Result, Params used, every registered metric, t_start) (``tests/test_sweep.py``
+    also checks the RMS values against ``railmr run --json`` bit for bit).
     """
     spec = case.runspec()
     params = spec.load_params()
     res = simulate(spec.scenario(params), engine=spec.engine, progress=False)
-    return res, params, res.rms(t_start=spec.t_start), spec.t_start
+    return res, params, res.metrics(t_start=spec.t_start), spec.t_start
 
 
 def _failure(case: Case, exc: Exception, base: dict[str, Any], wall: float) -> dict[str, Any]:
@@ -106,13 +106,13 @@ def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
     base = {"run_id": case.run_id, "run": case.run_parameters(),
             "replay": shlex.join(case.command())}
     try:
-        res, params, rms, t_start = simulate_case(case)
+        res, params, metrics, t_start = simulate_case(case)
     except Exception as exc:  # a failed run is data: record it, let the others go on
         return _failure(case, exc, base, time.perf_counter() - start)
     wall = time.perf_counter() - start
     man = manifest(case.to_dict(), case.engine, params, case.seed, res.meta["n_steps"], case.dt,
                    case.command(), wall)
-    return {**base, "status": "ok", "rms": rms, "metrics": res.metrics(t_start),
+    return {**base, "status": "ok", "rms": rms_group(metrics), "metrics": metrics,
             "units": metric_units(), "rms_from_s": t_start, "speed_m_s": params.vehicle.V,
             "profile": res.meta.get("profile"), "wall_time_s": wall, "manifest": man}
 
@@ -349,69 +349,86 @@ def run_sweep(
     retry_failed : bool
         Run again the cases that have only an ``error.json`` (default); False skips them too.
     """
-
     start = time.perf_counter()
     out = Path(out)
-    cases = spec.cases()  # validates everything before any file is written
+    cases = _start(spec, out)
+    pending = [c for c in cases if not _finished(out, c, retry_failed)]
+    skipped = len(cases) - len(pending)
+    backend, workers = _backend(dask_address, workers, len(pending))
+    prog = _Progress(out, len(cases), skipped, progress)
+    try:
+        if pending:
+            if dask_address is not None:
+                _run_dask(pending, dask_address, prog.done, prog.lost)
+            elif workers == 1:
+                for c in pending:
+                    prog.done(c, execute_case(c.to_dict()))
+            else:
+                _run_pool(pending, workers, prog.done, prog.lost)
+    finally:
+        prog.bar.close()
+        rows = [_row(c, _run_dir(out, c), out) for c in cases]
+        csv_path, pq_path = _write_tables(rows, out)
+    missing = sum(r["status"] == "missing" for r in rows)
+    return SweepReport(out=out, backend=backend, total=len(cases), skipped=skipped,
+                       completed=prog.counts["ok"], failed=prog.counts["failed"], missing=missing,
+                       results_csv=csv_path, results_parquet=pq_path,
+                       wall_time=time.perf_counter() - start, rows=rows)
+
+
+def _start(spec: SweepSpec, out: Path) -> list[Case]:
+    """Validate the whole grid (before any file is written), then write ``sweep.json``."""
+    cases = spec.cases()
     (out / "runs").mkdir(parents=True, exist_ok=True)
     params = load_params(spec.params)
     sweep_man = manifest(spec.to_dict(), spec.engine, params, None, None, spec.dt, None, None)
     _atomic_write(out / "sweep.json", json.dumps(
         {"spec": spec.to_dict(), "runs": [c.run_id for c in cases], "manifest": sweep_man},
         indent=2) + "\n")
+    return cases
 
-    def run_dir(c: Case) -> Path:
-        return out / "runs" / c.run_id
 
-    def finished(c: Case) -> bool:
-        d = run_dir(c)
-        return (d / "summary.json").exists() or (not retry_failed and (d / "error.json").exists())
+def _run_dir(out: Path, c: Case) -> Path:
+    return out / "runs" / c.run_id
 
-    pending = [c for c in cases if not finished(c)]
-    skipped = len(cases) - len(pending)
-    counts = {"ok": 0, "failed": 0}
-    bar = tqdm(total=len(cases), initial=skipped, desc="sweep", unit="run", disable=not progress,
-               file=sys.stderr)
 
-    def on_done(case: Case, outcome: dict[str, Any]) -> None:
-        _write_outcome(run_dir(case), outcome)
-        counts[outcome["status"]] += 1
-        bar.update(1)
-        if counts["failed"]:
-            bar.set_postfix(failed=counts["failed"])
+def _finished(out: Path, c: Case, retry_failed: bool) -> bool:
+    d = _run_dir(out, c)
+    return (d / "summary.json").exists() or (not retry_failed and (d / "error.json").exists())
 
-    def on_lost(case: Case, exc: BaseException) -> None:
-        # No file: the case stays "missing" and runs again on the next call.
-        bar.write(f"railmr sweep: run {case.run_id} lost ({type(exc).__name__}: {exc}); "
-                  "it has no result file and will run again on the next call")
-        bar.update(1)
 
+def _backend(dask_address: str | None, workers: int | None, n_pending: int) -> tuple[str, int]:
+    """The backend's description and the number of local workers it uses."""
     if dask_address is not None:
-        backend = "dask local cluster" if dask_address == "local" else f"dask {dask_address}"
-    else:
-        workers = (os.cpu_count() or 1) if workers is None else int(workers)
-        if workers < 1:
-            raise SweepError(f"workers must be >= 1, got {workers}")
-        workers = min(workers, max(1, len(pending)))
-        backend = "in-process" if workers == 1 else f"process pool ({workers} workers)"
-    try:
-        if pending:
-            if dask_address is not None:
-                _run_dask(pending, dask_address, on_done, on_lost)
-            elif workers == 1:
-                for c in pending:
-                    on_done(c, execute_case(c.to_dict()))
-            else:
-                _run_pool(pending, workers, on_done, on_lost)
-    finally:
-        bar.close()
-        rows = [_row(c, run_dir(c), out) for c in cases]
-        csv_path, pq_path = _write_tables(rows, out)
-    missing = sum(r["status"] == "missing" for r in rows)
-    return SweepReport(out=out, backend=backend, total=len(cases), skipped=skipped,
-                       completed=counts["ok"], failed=counts["failed"], missing=missing,
-                       results_csv=csv_path, results_parquet=pq_path,
-                       wall_time=time.perf_counter() - start, rows=rows)
+        return ("dask local cluster" if dask_address == "local" else f"dask {dask_address}"), 0
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 1:
+        raise SweepError(f"workers must be >= 1, got {workers}")
+    workers = min(workers, max(1, n_pending))
+    return ("in-process" if workers == 1 else f"process pool ({workers} workers)"), workers
+
+
+class _Progress:
+    """Writes each finished run's file and counts it on the progress bar (stderr)."""
+
+    def __init__(self, out: Path, total: int, skipped: int, enabled: bool) -> None:
+        self.out = out
+        self.counts = {"ok": 0, "failed": 0}
+        self.bar = tqdm(total=total, initial=skipped, desc="sweep", unit="run",
+                        disable=not enabled, file=sys.stderr)
+
+    def done(self, case: Case, outcome: dict[str, Any]) -> None:
+        _write_outcome(_run_dir(self.out, case), outcome)
+        self.counts[outcome["status"]] += 1
+        self.bar.update(1)
+        if self.counts["failed"]:
+            self.bar.set_postfix(failed=self.counts["failed"])
+
+    def lost(self, case: Case, exc: BaseException) -> None:
+        # No file: the case stays "missing" and runs again on the next call.
+        self.bar.write(f"railmr sweep: run {case.run_id} lost ({type(exc).__name__}: {exc}); "
+                       "it has no result file and will run again on the next call")
+        self.bar.update(1)
 
 
 # ---------------------------------------------------------------------------------------------

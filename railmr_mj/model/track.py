@@ -357,6 +357,34 @@ def _random_lines(
     return z, dz
 
 
+def _line_amplitudes(spectrum: str, level: float, m: int, spacing: float, lo: float,
+                     hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """FFT lines Ω_k (rad/m) of a period of m nodes and the cosine amplitudes (m) of the
+    vertical profile and the cross-level: √(2·level²·S(Ω_k)·w_k), w_k the part of the line's
+    cell inside the band [lo, hi] (rad/m)."""
+    d_om = 2 * math.pi / (m * spacing)
+    omega = d_om * np.arange(m // 2 + 1)
+    weight = np.clip(np.minimum(omega + d_om / 2, hi) - np.maximum(omega - d_om / 2, lo), 0.0, None)
+    weight[0] = 0.0
+    if m % 2 == 0:
+        weight[-1] = 0.0  # the Nyquist line is real-only; it is far outside any allowed band
+    keep = weight > 0
+    s_v = np.zeros_like(omega)
+    s_c = np.zeros_like(omega)
+    s_v[keep], s_c[keep] = spectrum_psd(spectrum, omega[keep])
+    return omega, level * np.sqrt(2.0 * s_v * weight), level * np.sqrt(2.0 * s_c * weight)
+
+
+def _fade_in(z: np.ndarray, dz: np.ndarray, x: np.ndarray, start: float,
+             taper: float) -> tuple[np.ndarray, np.ndarray]:
+    """w·z and its exact slope w′z + w z′, with the C¹ cosine taper w from 0 at ``start`` to 1
+    at ``start + taper`` (m)."""
+    u = np.clip((x - start) / taper, 0.0, 1.0)
+    w = 0.5 * (1 - np.cos(math.pi * u))
+    dw = np.where((u > 0) & (u < 1), 0.5 * math.pi / taper * np.sin(math.pi * u), 0.0)
+    return w * z, dw * z + w * dz
+
+
 def random_profile(
     spectrum: str,
     length: float,
@@ -424,30 +452,16 @@ def random_profile(
     n_nodes = int(math.ceil(length / spacing - 1e-9)) + 1  # last node at or beyond length
     # A long period keeps the low end of the band finely resolved even for short runs.
     m = sfft.next_fast_len(max(n_nodes, int(math.ceil(10 * lam_max / spacing))), real=True)
-    d_om = 2 * math.pi / (m * spacing)
-    omega = d_om * np.arange(m // 2 + 1)
-    weight = np.clip(np.minimum(omega + d_om / 2, hi) - np.maximum(omega - d_om / 2, lo), 0.0, None)
-    weight[0] = 0.0
-    if m % 2 == 0:
-        weight[-1] = 0.0  # the Nyquist line is real-only; it is far outside any allowed band
-    keep = weight > 0
-    s_v = np.zeros_like(omega)
-    s_c = np.zeros_like(omega)
-    s_v[keep], s_c[keep] = spectrum_psd(spectrum, omega[keep])
-    amp_v = level * np.sqrt(2.0 * s_v * weight)
-    amp_c = level * np.sqrt(2.0 * s_c * weight)
+    omega, amp_v, amp_c = _line_amplitudes(spectrum, level, m, spacing, lo, hi)
 
     rng_v, rng_c = np.random.default_rng(int(seed)).spawn(2)  # independent streams
     zv, dzv = _random_lines(rng_v, amp_v, omega, m, n_nodes)
     c, dc = _random_lines(rng_c, amp_c, omega, m, n_nodes)
 
     if taper > 0:
-        s = spacing * np.arange(n_nodes)
-        u = np.clip((s - start) / taper, 0.0, 1.0)
-        w = 0.5 * (1 - np.cos(math.pi * u))
-        dw = np.where((u > 0) & (u < 1), 0.5 * math.pi / taper * np.sin(math.pi * u), 0.0)
-        zv, dzv = w * zv, dw * zv + w * dzv
-        c, dc = w * c, dw * c + w * dc
+        x = spacing * np.arange(n_nodes)
+        zv, dzv = _fade_in(zv, dzv, x, start, taper)
+        c, dc = _fade_in(c, dc, x, start, taper)
 
     z = np.column_stack((zv + 0.5 * c, zv - 0.5 * c))
     dz = np.column_stack((dzv + 0.5 * dc, dzv - 0.5 * dc))
@@ -540,6 +554,52 @@ def periodic_profile(track: PeriodicTrackParams) -> RailProfile:
 CSV_HEADER = ("distance_m", "z_right_m", "z_left_m")
 
 
+def _csv_rows(path: Path) -> list[list[float]]:
+    """The validated data rows [distance (m), z_right (m), z_left (m)] of a track CSV."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise TrackError(f"track file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TrackError(f"{path}: cannot read ({exc})") from None
+    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(cell.strip() for cell in r)]
+    if not numbered:
+        raise TrackError(f"{path}: empty file (expected header {','.join(CSV_HEADER)})")
+    _, header = numbered[0]
+    if tuple(cell.strip() for cell in header) != CSV_HEADER:
+        raise TrackError(
+            f"{path}: header must be '{','.join(CSV_HEADER)}', got '{','.join(header)}'"
+        )
+    data: list[list[float]] = []
+    for line, row in numbered[1:]:
+        values = _csv_values(path, line, row)
+        if data and values[0] <= data[-1][0]:
+            raise TrackError(
+                f"{path}: line {line}: distance_m {values[0]:g} is not greater than the previous "
+                f"{data[-1][0]:g} (must be strictly increasing)"
+            )
+        data.append(values)
+    if len(data) < 4:
+        raise TrackError(f"{path}: {len(data)} data rows, need at least 4")
+    return data
+
+
+def _csv_values(path: Path, line: int, row: list[str]) -> list[float]:
+    if len(row) != 3:
+        raise TrackError(f"{path}: line {line}: expected 3 columns, got {len(row)}")
+    values = []
+    for name, cell in zip(CSV_HEADER, row):
+        try:
+            v = float(cell)
+        except ValueError:
+            raise TrackError(f"{path}: line {line}: {name} '{cell.strip()}' is not a number") from None
+        if not math.isfinite(v):
+            raise TrackError(f"{path}: line {line}: {name} is {cell.strip()} (must be finite)")
+        values.append(v)
+    return values
+
+
 def csv_profile(path: str | Path, vehicle: VehicleParams | None = None) -> RailProfile:
     """Measured rail profile from CSV, interpolated by a C² cubic spline with its derivative.
 
@@ -567,43 +627,7 @@ def csv_profile(path: str | Path, vehicle: VehicleParams | None = None) -> RailP
         value, distance not strictly increasing, fewer than 4 rows.
     """
     path = Path(path)
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise TrackError(f"track file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TrackError(f"{path}: cannot read ({exc})") from None
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(cell.strip() for cell in r)]
-    if not numbered:
-        raise TrackError(f"{path}: empty file (expected header {','.join(CSV_HEADER)})")
-    _, header = numbered[0]
-    if tuple(cell.strip() for cell in header) != CSV_HEADER:
-        raise TrackError(
-            f"{path}: header must be '{','.join(CSV_HEADER)}', got '{','.join(header)}'"
-        )
-    data = []
-    for line, row in numbered[1:]:
-        if len(row) != 3:
-            raise TrackError(f"{path}: line {line}: expected 3 columns, got {len(row)}")
-        values = []
-        for name, cell in zip(CSV_HEADER, row):
-            try:
-                v = float(cell)
-            except ValueError:
-                raise TrackError(f"{path}: line {line}: {name} '{cell.strip()}' is not a number") from None
-            if not math.isfinite(v):
-                raise TrackError(f"{path}: line {line}: {name} is {cell.strip()} (must be finite)")
-            values.append(v)
-        if data and values[0] <= data[-1][0]:
-            raise TrackError(
-                f"{path}: line {line}: distance_m {values[0]:g} is not greater than the previous "
-                f"{data[-1][0]:g} (must be strictly increasing)"
-            )
-        data.append(values)
-    if len(data) < 4:
-        raise TrackError(f"{path}: {len(data)} data rows, need at least 4")
-
+    data = _csv_rows(path)
     arr = np.asarray(data)
     s0 = arr[0, 0]
     spline = CubicSpline(arr[:, 0] - s0, arr[:, 1:], axis=0)

@@ -17,6 +17,8 @@ and returns :func:`railmr_mj.model.analytic.modes` of it: the same structure as 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
@@ -69,58 +71,66 @@ def mujoco_matrices(
         M, C, K (9×9), Fu (9×4), Fw (9×16), as MuJoCo computes them (not symmetrised).
     """
     model, lay = load_model(params, config=config, gravity=gravity, wheelset_input=wheelset_input)
-    data = mujoco.MjData(model)
+    lin = _Linearizer(model, mujoco.MjData(model), lay, params, wheelset_input)
+    K = -lin.central(lin.set_q, 9, STEP_Q)
+    C = -lin.central(lin.set_qd, 9, STEP_QD)
+    Fu = lin.central(lin.set_u, 4, STEP_U)
+    Fw = np.hstack([
+        lin.central(lin.set_w, 8, STEP_W),  # ∂f/∂w1
+        lin.central(lambda i, dx: lin.set_w(8 + i, dx), 8, STEP_QD),  # ∂f/∂ẇ1
+    ])
+    return analytic.Matrices(lin.mass(), C, K, Fu, Fw, config, wheelset_input)
 
-    def reset() -> None:
-        mujoco.mj_resetData(model, data)
 
-    # Mass matrix.
-    reset()
-    mujoco.mj_forward(model, data)
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, full)
-    M = full[np.ix_(lay.vehicle_dof, lay.vehicle_dof)].copy()
+@dataclass
+class _Linearizer:
+    """Central differences of the generalized force about the rest state (design geometry)."""
 
-    def central(apply, n: int, h: float) -> np.ndarray:
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    lay: Layout
+    params: Params
+    wheelset_input: str
+
+    def mass(self) -> np.ndarray:
+        """M of the 9 vehicle DOFs (kg, kg·m²) from MuJoCo's full mass matrix."""
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full)
+        return full[np.ix_(self.lay.vehicle_dof, self.lay.vehicle_dof)].copy()
+
+    def central(self, apply, n: int, h: float) -> np.ndarray:
         """Columns ∂f/∂x_i by central differences; apply(i, dx) sets the perturbed state."""
         out = np.zeros((9, n))
         for i in range(n):
-            reset()
-            apply(i, +h)
-            fp = generalized_force(model, data, lay)
-            reset()
-            apply(i, -h)
-            fm = generalized_force(model, data, lay)
-            out[:, i] = (fp - fm) / (2.0 * h)
+            f = []
+            for dx in (+h, -h):
+                mujoco.mj_resetData(self.model, self.data)
+                apply(i, dx)
+                f.append(generalized_force(self.model, self.data, self.lay))
+            out[:, i] = (f[0] - f[1]) / (2.0 * h)
         return out
 
-    def set_q(i: int, dx: float) -> None:
-        data.qpos[lay.vehicle_qpos[i]] += dx
+    def set_q(self, i: int, dx: float) -> None:
+        self.data.qpos[self.lay.vehicle_qpos[i]] += dx
 
-    def set_qd(i: int, dx: float) -> None:
-        data.qvel[lay.vehicle_dof[i]] += dx
+    def set_qd(self, i: int, dx: float) -> None:
+        self.data.qvel[self.lay.vehicle_dof[i]] += dx
 
-    def set_u(i: int, dx: float) -> None:
-        data.ctrl[lay.actuators[i]] += dx
+    def set_u(self, i: int, dx: float) -> None:
+        self.data.ctrl[self.lay.actuators[i]] += dx
 
-    def set_w(i: int, dx: float) -> None:
+    def set_w(self, i: int, dx: float) -> None:
+        """Rail height (i < 8, m) or rate (i ≥ 8, m/s) of one wheel, through the wheelsets."""
         w1, w1d = np.zeros(8), np.zeros(8)
         if i < 8:
             w1[i] = dx
         else:
             w1d[i - 8] = dx
-        qpos, qvel = wheelset_qpos(w1, w1d, params, wheelset_input)
-        data.qpos[lay.wheelset_qpos] = qpos
-        data.qvel[lay.wheelset_dof] = qvel
-
-    K = -central(set_q, 9, STEP_Q)
-    C = -central(set_qd, 9, STEP_QD)
-    Fu = central(set_u, 4, STEP_U)
-    Fw = np.hstack([
-        central(set_w, 8, STEP_W),  # ∂f/∂w1
-        central(lambda i, dx: set_w(8 + i, dx), 8, STEP_QD),  # ∂f/∂ẇ1
-    ])
-    return analytic.Matrices(M, C, K, Fu, Fw, config, wheelset_input)
+        qpos, qvel = wheelset_qpos(w1, w1d, self.params, self.wheelset_input)
+        self.data.qpos[self.lay.wheelset_qpos] = qpos
+        self.data.qvel[self.lay.wheelset_dof] = qvel
 
 
 def mujoco_modes(params: Params, config: str = "passive", wheelset_input: str = "paper") -> dict:
