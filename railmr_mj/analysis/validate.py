@@ -19,6 +19,7 @@ from railmr_mj.analysis.calibration import paper_level
 from railmr_mj.model.analytic import build_matrices, state_space
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import periodic_profile, random_track_for_run
+from railmr_mj.sim.engines import ENGINES
 from railmr_mj.sim.mujoco.linearize import mujoco_matrices
 from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
@@ -101,8 +102,10 @@ def time_domain_checks(
     settle: float = 1.0,
     modes: tuple[str, ...] = ("passive", "passive-off", "passive-on", "semiactive"),
     wheelset_input: str = "paper",
+    engine: str = "mujoco",
 ) -> tuple[list[Check], list[dict]]:
-    """Run both engines on the same tracks; return checks and the side-by-side RMS rows.
+    """Run ``engine`` and the analytic reference on the same tracks; return checks and the
+    side-by-side RMS rows.
 
     A controlled mode (a name of ``controllers.registry``) switches its dampers on and off from
     estimates of the motion, so tiny differences move its switching instants: its time histories
@@ -126,41 +129,60 @@ def time_domain_checks(
                                 mode="controlled" if controlled else mode, controller=ctrl,
                                 wheelset_input=wheelset_input)
 
-            a = simulate(scenario(), engine="analytic")
-            m = simulate(scenario(), engine="mujoco")
-            w = a.window(settle)
-            sa, sm = _signals(a)[w], _signals(m)[w]
-            ra = np.sqrt(np.mean(sa**2, axis=0))
-            rm = np.sqrt(np.mean(sm**2, axis=0))
-            # A signal the input does not excite (roll under the periodic input, which has no
-            # cross-level) has no scale of its own: it must stay at round-off in both engines.
-            absent = ra < ABSENT * ra.max()
-            scale = np.where(absent, ra.max(), ra)
-            nrmse = np.sqrt(np.mean((sm - sa) ** 2, axis=0)) / scale
-            rms_err = np.where(absent, rm / scale, np.abs(rm / scale - 1.0))
-            worst = int(np.argmax(nrmse))
-            tag = f"{track_name}, {mode}"
+            a, m = simulate(scenario(), engine="analytic"), simulate(scenario(), engine=engine)
+            tag = f"{track_name}, {mode}" + ("" if engine == "mujoco" else f", {engine}")
+            cmp = _compare(a, m, settle)
             if not controlled:
-                checks.append(Check(f"NRMSE accelerations ({tag})", float(nrmse.max()), NRMSE_TOL,
-                                    f"worst: {SIGNALS[worst]}"))
-            worst = int(np.argmax(rms_err))
-            checks.append(Check(f"RMS difference ({tag})", float(rms_err.max()), RMS_TOL,
-                                f"worst: {SIGNALS[worst]}"))
+                checks.append(Check(f"NRMSE accelerations ({tag})", float(cmp.nrmse.max()), NRMSE_TOL,
+                                    f"worst: {SIGNALS[int(np.argmax(cmp.nrmse))]}"))
+            checks.append(Check(f"RMS difference ({tag})", float(cmp.rms_err.max()), RMS_TOL,
+                                f"worst: {SIGNALS[int(np.argmax(cmp.rms_err))]}"))
             rows.append({"track": track_name, "mode": mode,
-                         "analytic": dict(zip(SIGNALS, ra.tolist())),
-                         "mujoco": dict(zip(SIGNALS, rm.tolist())),
-                         "nrmse": dict(zip(SIGNALS, nrmse.tolist())),
-                         "not_excited": [sig for sig, a in zip(SIGNALS, absent) if a]})
+                         "analytic": dict(zip(SIGNALS, cmp.ra.tolist())),
+                         engine: dict(zip(SIGNALS, cmp.rm.tolist())),
+                         "nrmse": dict(zip(SIGNALS, cmp.nrmse.tolist())),
+                         "not_excited": [sig for sig, x in zip(SIGNALS, cmp.absent) if x]})
     return checks, rows
+
+
+@dataclass(frozen=True)
+class _Comparison:
+    """Per Table 3 signal: reference and engine RMS, NRMSE and relative RMS error (-)."""
+
+    ra: np.ndarray
+    rm: np.ndarray
+    nrmse: np.ndarray
+    rms_err: np.ndarray
+    absent: np.ndarray
+
+
+def _compare(a, m, settle: float) -> _Comparison:
+    w = a.window(settle)
+    sa, sm = _signals(a)[w], _signals(m)[w]
+    ra = np.sqrt(np.mean(sa**2, axis=0))
+    rm = np.sqrt(np.mean(sm**2, axis=0))
+    # A signal the input does not excite (roll under the periodic input, which has no
+    # cross-level) has no scale of its own: it must stay at round-off in both engines.
+    absent = ra < ABSENT * ra.max()
+    scale = np.where(absent, ra.max(), ra)
+    nrmse = np.sqrt(np.mean((sm - sa) ** 2, axis=0)) / scale
+    rms_err = np.where(absent, rm / scale, np.abs(rm / scale - 1.0))
+    return _Comparison(ra, rm, nrmse, rms_err, absent)
 
 
 def validate(params: Params, duration: float = 20.0, level: float | None = None, seed: int = 1,
              wheelset_input: str = "paper") -> dict:
-    """All checks. Returns ``{"passed", "checks": [...], "rms": [...]}``."""
+    """All checks: MuJoCo's matrices and eigenvalues, then every registered engine's runs
+    against the analytic engine. Returns ``{"passed", "checks": [...], "rms": [...]}``."""
     checks = matrix_checks(params, wheelset_input) + eigenvalue_checks(params, wheelset_input)
-    td, rows = time_domain_checks(params, duration=duration, level=level, seed=seed,
-                                  wheelset_input=wheelset_input)
-    checks += td
+    rows = []
+    for engine in ENGINES:  # every registered engine against the analytic reference
+        if engine == "analytic":
+            continue
+        td, r = time_domain_checks(params, duration=duration, level=level, seed=seed,
+                                   wheelset_input=wheelset_input, engine=engine)
+        checks += td
+        rows += r
     return {"passed": all(c.passed for c in checks), "checks": [c.as_dict() for c in checks],
             "rms": rows}
 
@@ -173,10 +195,11 @@ def format_report(result: dict) -> str:
         extra = f"  ({c['detail']})" if c.get("detail") else ""
         lines.append(f"{c['name']:<52} {c['value']:10.2e} {c['tolerance']:10.1e}  {flag}{extra}")
     lines.append("")
-    lines.append("RMS accelerations, analytic | mujoco (m/s², rad/s² for pitch and roll):")
+    lines.append("RMS accelerations, analytic | engine (m/s², rad/s² for pitch and roll):")
     lines.append(f"{'track, mode':<28}" + "".join(f"{s:>22}" for s in SIGNALS))
     for r in result["rms"]:
-        cells = "".join(f"{r['analytic'][s]:>10.4e}|{r['mujoco'][s]:<10.4e} " for s in SIGNALS)
+        other = next(k for k in r if k not in ("track", "mode", "analytic", "nrmse", "not_excited"))
+        cells = "".join(f"{r['analytic'][s]:>10.4e}|{r[other][s]:<10.4e} " for s in SIGNALS)
         lines.append(f"{r['track'] + ', ' + r['mode']:<28}" + cells)
     lines.append("")
     lines.append("PASSED" if result["passed"] else "FAILED")
