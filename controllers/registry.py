@@ -23,7 +23,7 @@ from .lqg import LQGController
 from .true_state_lqr import make_comfort as _true_state_comfort
 
 __all__ = ["ModeEntry", "MODES", "CONTROLLERS", "register", "make_controller", "CONTROL_DT",
-           "mode_names", "row_key"]
+           "controller_names", "row_key"]
 
 CONTROL_DT = 1e-3  # s, control rate of the semiactive controllers (1 kHz)
 
@@ -141,10 +141,6 @@ register("ideal-active", "comfort LQR on the true state, ideal force device (bou
          "Ideal active (bound)", dict(color="0.6", lw=1.0, ls=":"),
          "railmr; Karnopp-style reference: the comfort LQR of controllers/comfort_lqg.py",
          device="ideal-force", reference=True)(_true_state_comfort)
-
-
-def mode_names() -> tuple[str, ...]:
-    return tuple(MODES)
 
 
 def controller_names() -> tuple[str, ...]:

@@ -31,6 +31,7 @@ __all__ = [
     "register_metric",
     "evaluate",
     "metric_units",
+    "rms_group",
     "TABLE3_KEYS",
     "psd",
     "rms_table",
@@ -230,6 +231,11 @@ def evaluate(result, t_start: float = 0.0, group: str | None = None) -> dict[str
     """Every registered metric (or those of ``group``) of ``result`` from ``t_start`` (s)."""
     return {m.name: float(m.func(result, t_start)) for m in METRICS.values()
             if group is None or m.group == group}
+
+
+def rms_group(values: Mapping[str, float]) -> dict[str, float]:
+    """The metrics of group ``rms`` out of an :func:`evaluate` result (in registry order)."""
+    return {n: values[n] for n, m in METRICS.items() if m.group == "rms" and n in values}
 
 
 def metric_units() -> dict[str, str]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railmr_mj.analysis.metrics import metric_units
+from railmr_mj.analysis.metrics import metric_units, rms_group
 from railmr_mj.analysis.validate import format_report, validate
 from railmr_mj.apps import sweep
 from railmr_mj.apps.manifest import manifest
@@ -31,13 +31,8 @@ class UsageError(ValueError):
 
 
 def _params(args: argparse.Namespace) -> Params:
-    params = load_params(args.params)
-    speed = getattr(args, "speed", None)
-    if speed is not None:
-        if not speed > 0:
-            raise UsageError(f"--speed must be > 0 km/h, got {speed}")
-        params = params.replace("vehicle", V=speed / 3.6)
-    return params
+    """The --params file's parameters (``run`` builds its own through its RunSpec)."""
+    return load_params(args.params)
 
 
 # --- matrices / modes ---------------------------------------------------------------------
@@ -81,26 +76,17 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 # --- run --------------------------------------------------------------------------------
 
-def scenario_from_args(args: argparse.Namespace):
-    """The Scenario a ``railmr run`` command line describes: (Scenario, Params, RailProfile)."""
-    spec = runspec_from_args(args)
-    params = spec.load_params()
-    sc = spec.scenario(params)
-    return sc, params, sc.profile
-
-
 def run_report(spec: RunSpec, res: Result, params: Params) -> dict:
     """The JSON of ``railmr run`` (and of a sweep's summary.json): keys stay, new ones add."""
-    t_start = spec.t_start
+    metrics = res.metrics(spec.t_start)
     return {"mode": spec.mode, "track": spec.track, "engine": spec.engine,
             "duration_s": spec.duration, "speed_m_s": params.vehicle.V, "seed": spec.seed,
             "level": spec.resolved_level(), "device": res.meta.get("device"),
-            "rms": res.rms(t_start), "metrics": res.metrics(t_start), "units": metric_units(),
-            "metrics_from_s": t_start, "wall_time_s": res.wall_time}
+            "rms": rms_group(metrics), "metrics": metrics, "units": metric_units(),
+            "metrics_from_s": spec.t_start, "wall_time_s": res.wall_time}
 
 
-def _run_manifest(spec: RunSpec, args: argparse.Namespace, params: Params, res: Result,
-                  profile_description: str) -> dict:
+def _run_manifest(spec: RunSpec, params: Params, res: Result, profile_description: str) -> dict:
     run = {"mode": spec.mode, "track": spec.track, "level": spec.resolved_level(),
            "speed_kmh": spec.speed_kmh, "duration": spec.duration, "settle": spec.settle,
            "wheelset_input": spec.wheelset_input, "sensor_noise": spec.sensor_noise,
@@ -134,7 +120,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     res = simulate(sc, engine=spec.engine, progress=spec.duration >= 5 and not args.json)
     report = run_report(spec, res, params)
     if args.rerun or args.out:
-        report["manifest"] = _run_manifest(spec, args, params, res, sc.profile.description)
+        report["manifest"] = _run_manifest(spec, params, res, sc.profile.description)
     if args.rerun:
         from railmr_mj.apps.recording import record  # rerun's start-up only when recording
 

@@ -216,7 +216,8 @@ def _markdown_run(result: Result, params: Params) -> list[str]:
     n = len(result.t)
     duration = float(result.t[-1] - result.t[0]) if n > 1 else 0.0
     return [
-        f"# railmr run: {result.mode}, {result.engine} engine",
+        f"# railmr run: {result.meta.get('mode_name', result.mode)}, "
+        f"{result.meta.get('device', 'spencer-mr')} device, {result.engine} engine",
         "",
         f"- track: {result.meta.get('profile', '?')}",
         f"- speed V = {params.vehicle.V:g} m/s ({params.vehicle.V * 3.6:.4g} km/h), "

@@ -35,7 +35,7 @@ from railmr_mj.model.mr_damper import pack_params, rest_force, spencer_advance, 
 from railmr_mj.model.params import Params
 
 __all__ = [
-    "Device", "DeviceEntry", "DEVICES", "register_device", "make_device", "device_names",
+    "Device", "DeviceEntry", "DEVICES", "register_device", "make_device",
     "KERNEL_PYTHON", "KERNEL_NONE", "KERNEL_SPENCER", "KERNEL_FORCE", "KERNEL_SEMIACTIVE",
     "kernel_advance", "kernel_force", "DeviceError",
 ]
@@ -236,10 +236,6 @@ register_device("ideal-force", "ideal actuator: the desired force, any sign (bou
                 reference=True)(_ideal_force)
 register_device("ideal-semiactive", "ideal semiactive: any dissipative force, no 0 V floor "
                 "(bound; options c_min, c_max N·s/m)", reference=True)(_ideal_semiactive)
-
-
-def device_names() -> tuple[str, ...]:
-    return tuple(DEVICES)
 
 
 def make_device(name: str, params: Params, dt: float, substep: float,

@@ -19,6 +19,8 @@ from railmr_mj.analysis.calibration import paper_level
 from railmr_mj.model import track
 from railmr_mj.model.params import Params, load_params
 from railmr_mj.model.track import RailProfile
+from railmr_mj.sim.devices import DEVICES
+from railmr_mj.sim.engines import ENGINES
 from railmr_mj.sim.scenario import Scenario
 
 __all__ = ["RunSpec", "TRACK_CHOICES"]
@@ -79,8 +81,12 @@ class RunSpec:
             raise ValueError(f"--duration must be > 0 s, got {self.duration}")
         if self.speed_kmh is not None and not self.speed_kmh > 0:
             raise ValueError(f"--speed must be > 0 km/h, got {self.speed_kmh}")
-        if self.is_random and not self.track.lower().endswith(".csv") and self.track not in track.SPECTRA:
+        if self.is_random and self.track not in track.SPECTRA:
             raise ValueError(f"unknown --track {self.track!r}; valid: {', '.join(TRACK_CHOICES)}")
+        if self.engine not in ENGINES:
+            raise ValueError(f"unknown --engine {self.engine!r}; valid: {', '.join(ENGINES)}")
+        if self.device is not None and self.device not in DEVICES:
+            raise ValueError(f"unknown --device {self.device!r}; valid: {', '.join(DEVICES)}")
 
     @property
     def is_random(self) -> bool:
@@ -126,7 +132,8 @@ class RunSpec:
                         mode=entry.scenario_mode, controller=controller, dt=self.dt,
                         wheelset_input=self.wheelset_input, seed=self.seed,
                         sensor_noise=self.sensor_noise,
-                        device=self.device if self.device is not None else entry.device)
+                        device=self.device if self.device is not None else entry.device,
+                        name=self.mode)
 
     def command(self) -> list[str]:
         """The ``railmr run`` argv that replays this run exactly (every flag explicit)."""

@@ -23,13 +23,12 @@ from railmr_mj.model.analytic import check_wheelset_input
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import RailProfile
 from railmr_mj.sim.devices import DEVICES, Device, DeviceError, make_device
-from railmr_mj.vocabulary import STATE_NAMES, TABLE3_KEYS
+from railmr_mj.vocabulary import STATE_NAMES
 
 __all__ = ["MODES", "Scenario", "Result", "SimulationDiverged", "state_ok", "POSITION_LIMIT",
-           "RATE_LIMIT", "MAX_DT", "RMS_KEYS"]
+           "RATE_LIMIT", "MAX_DT"]
 
 MODES = ("passive", "passive-off", "passive-on", "controlled")
-RMS_KEYS = TABLE3_KEYS
 
 
 MAX_DT = 2e-3  # s: the largest step the convergence study covers (1e-3 s: within 1 %)
@@ -85,6 +84,9 @@ class Scenario:
         takes the controller's desired force, so it needs mode ``controlled``.
     device_options : tuple of (name, value)
         Options of the device (e.g. ``(("c_max", 4e4),)`` N·s/m for ``ideal-semiactive``).
+    name : str
+        The registered mode the scenario was built from (``controllers.registry``), for
+        reports and recordings; empty for a scenario built by hand.
     """
 
     params: Params
@@ -100,6 +102,7 @@ class Scenario:
     integrator: str = "RK4"
     device: str | None = None
     device_options: tuple[tuple[str, float], ...] = ()
+    name: str = ""
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -101,7 +101,8 @@ def run(sc: Scenario, progress: bool = False) -> Result:
         voltage_command=port.voltage_command, voltage=Uf, rails=w1,
         engine="analytic", mode=sc.mode, dt=dt, wall_time=time.perf_counter() - start,
         meta={"n_steps": T, "damper_substeps": dev.nsub, "wheelset_input": sc.wheelset_input,
-              "profile": sc.profile.description, "device": dev.name},
+              "profile": sc.profile.description, "device": dev.name,
+              "mode_name": sc.name or sc.mode},
     )
 
 

@@ -136,7 +136,8 @@ def run(sc: Scenario, progress: bool = False) -> Result:
         voltage_command=port.voltage_command, voltage=Uf, rails=r.rails,
         engine="mujoco", mode=sc.mode, dt=sc.dt, wall_time=time.perf_counter() - start,
         meta={"n_steps": T, "damper_substeps": dev.nsub, "wheelset_input": sc.wheelset_input,
-              "integrator": sc.integrator, "profile": sc.profile.description, "device": dev.name},
+              "integrator": sc.integrator, "profile": sc.profile.description, "device": dev.name,
+              "mode_name": sc.name or sc.mode},
     )
 
 
