@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from railmr_mj.reproduction.results import EstimatorTrack, LevelSweep
+from railmr_mj.reproduction.results import ORACLE_COMFORT, ORACLE_PAPER, EstimatorTrack, LevelSweep
 from railmr_mj.reproduction.rows import row_style
 from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS, TABLE3_NAMES, TABLE3_UNITS
 
@@ -145,6 +145,15 @@ def figure_periodic_carbody(results: Mapping, path: Path, window=(1.0, 4.0)) -> 
     return _save(fig, path)
 
 
+# A true-state controller is drawn dotted in the colour of the realizable row it bounds.
+_ORACLE_OF = {ORACLE_PAPER: "semiactive", ORACLE_COMFORT: "semiactive_comfort"}
+
+
+def _oracle_style(row: str) -> dict:
+    color = row_style(_ORACLE_OF[row]).get("color", "k") if row in _ORACLE_OF else "k"
+    return dict(color=color, ls=":", lw=1.6, label=row)
+
+
 def figure_level_sweep(sweep: LevelSweep, path: Path) -> Path:
     """Diagnostic: RMS per unit of track level against the level (analytic engine).
 
@@ -157,7 +166,7 @@ def figure_level_sweep(sweep: LevelSweep, path: Path) -> Path:
         a = ax[0, i]
         for row, vals in sweep.runs.items():
             y = np.array([v.rms[key] for v in vals]) / lv
-            style = _style(row) if row in sweep.rows else dict(color="k", ls=":", lw=1.2, label=row)
+            style = _style(row) if row in sweep.rows else _oracle_style(row)
             a.semilogx(lv, y * 1e3, marker="o", ms=3, **style)
         a.set(xlabel="track level (× calibrated)", ylabel=f"RMS / level (1e-3 {UNITS[key]})",
               title=NAMES[key])
