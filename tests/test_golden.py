@@ -64,3 +64,9 @@ def test_reproduce_quick_table3_unchanged(tmp_path):
     assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
     got = json.loads((tmp_path / "table3.json").read_text())
     _walk(got, json.loads((GOLDEN / "table3_quick.json").read_text()), "table3")
+    # New key: every registered metric per row, mean over seeds; the RMS metrics are Table 3's.
+    for row, rms in got["rms"].items():
+        for key, value in rms.items():
+            assert got["metrics"][row][key] == pytest.approx(value, rel=1e-12), (row, key)
+    assert got["units"]["vertical"] == "m/s²"
+    assert "## Every registered metric" in (tmp_path / "table3.md").read_text()

@@ -76,3 +76,16 @@ def test_a_registered_row_appears_in_table3_md(monkeypatch):
     assert "Test row" in further.splitlines()[2]  # the header row of the further-rows table
     assert "## Reductions of Test row, %" in md
     assert list(jsonable(t3)["rms"])[-1] == "semiactive_test"
+
+
+def test_every_registered_metric_appears_in_table3(monkeypatch):
+    """A metric registered at run time is a row of table3.md's metric table, in its unit."""
+    rows = row_keys()
+    metrics = {r: {"vertical": 6.9e-3, "toy_metric": 1.5} for r in rows}
+    t3 = Table3(rms={r: RMS for r in rows}, paper=PAPER_RMS, spread={r: RMS for r in rows},
+                metrics=metrics, units={"vertical": "m/s²", "toy_metric": "furlong"})
+    cal = Calibration("fra6", 0.04, 0.038, 6.9e-3, "method", (0.17, 0.18))
+    md = report.table3_markdown(t3, cal, "analytic", Settings((1,), 3.0, 2.0, (1.0,), 3.0))
+    table = md.split("## Every registered metric")[1]
+    assert "| toy_metric (furlong) | 1.5 |" in table
+    assert jsonable(t3)["metrics"]["passive"]["toy_metric"] == 1.5

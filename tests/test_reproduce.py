@@ -62,8 +62,9 @@ def test_writes_all_files(tiny):
 def test_table3_json_shape(tiny):
     out, result = tiny
     t3 = json.loads((out / "table3.json").read_text())
-    assert set(t3) == {"rms", "paper", "spread"}
+    assert set(t3) == {"rms", "paper", "spread", "metrics", "units"}  # metrics, units: new keys
     rows = list(row_keys())
+    assert list(t3["metrics"]) == rows and set(t3["units"]) == set(t3["metrics"]["passive"])
     assert list(t3["rms"]) == rows
     assert set(t3["paper"]) == {"passive", "passive_off", "passive_on", "semiactive"}
     assert set(t3["spread"]) == set(t3["rms"])
@@ -72,7 +73,7 @@ def test_table3_json_shape(tiny):
             assert list(cells) == list(TABLE3_KEYS), (block, row)
             assert all(np.isfinite(v) for v in cells.values())
     assert t3["paper"]["passive"]["vertical"] == pytest.approx(6.9e-3)
-    assert {k: result[k] for k in ("rms", "paper", "spread")} == t3
+    assert {k: result[k] for k in ("rms", "paper", "spread")} == {k: t3[k] for k in ("rms", "paper", "spread")}
 
 
 def test_result_is_typed_with_the_dict_view_of_before(tiny):

@@ -105,6 +105,15 @@ def _further_rows(table3: Table3) -> str:
     return _table_head("quantity (×10⁻³)", map(_label, rows)) + "\n" + "\n".join(lines) + "\n"
 
 
+def _metrics_table(table3: Table3) -> str:
+    """Rows × every registered metric (``railmr_mj.analysis.metrics``), in its unit."""
+    rows = list(table3.metrics)
+    names = list(table3.metrics[rows[0]])
+    lines = [f"| {n} ({table3.units.get(n, '?')}) | " +
+             " | ".join(f"{table3.metrics[r][n]:.4g}" for r in rows) + " |" for n in names]
+    return _table_head("metric", map(_label, rows)) + "\n" + "\n".join(lines) + "\n"
+
+
 def table3_markdown(table3: Table3, calibration: Calibration, engine: str, settings: Settings) -> str:
     """``table3.md``: every cell ours vs paper with the ratio, and the 21 reductions."""
     s, cal = settings, calibration
@@ -124,6 +133,9 @@ def table3_markdown(table3: Table3, calibration: Calibration, engine: str, setti
         "\n## Reductions of Semiactive (paper-exact LQG), % — ours (paper)\n",
         reductions_markdown(table3.rms, "semiactive"),
     ]
+    if table3.metrics:
+        txt += ["\n## Every registered metric (mean over seeds, ours only)\n",
+                _metrics_table(table3)]
     for row in table3.rms:
         if row not in PAPER_ROWS:
             txt += [f"\n## Reductions of {_label(row)}, % (for information; paper's Semiactive in brackets)\n",

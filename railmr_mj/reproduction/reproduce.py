@@ -188,6 +188,7 @@ def _calibrate(params: Params, s: Settings, log) -> Calibration:
 def _random_table(params: Params, s: Settings, level: float, engine: str, log) -> RandomTable:
     rows = reproduction_rows()
     per_seed: dict[str, list] = {e.row: [] for e in rows}
+    metrics: dict[str, list] = {e.row: [] for e in rows}
     keep: dict[str, object] = {}
     psd_sum: dict[str, list] = {}
     for n, seed in enumerate(s.seeds):
@@ -195,6 +196,7 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log) -
         for e in rows:
             res = _run_row(params, e, prof, s.duration, engine, s.dt)
             per_seed[e.row].append(_summary(res, params, s.t_start))
+            metrics[e.row].append(res.metrics(s.t_start))
             f, p = _psds(res, s.t_start)
             if e.row in psd_sum:
                 psd_sum[e.row][1] = {k: psd_sum[e.row][1][k] + p[k] for k in p}
@@ -208,7 +210,8 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log) -
     for key in per_seed:
         rms[key], spread[key] = mt.mean_and_spread([r.rms for r in per_seed[key]])
     return RandomTable(per_seed={k: tuple(v) for k, v in per_seed.items()}, rms=rms,
-                       spread=spread, results=keep, psds=psds)
+                       spread=spread, results=keep, psds=psds,
+                       metrics={k: mt.mean_and_spread(v)[0] for k, v in metrics.items()})
 
 
 def _periodic(params: Params, s: Settings, engine: str, log) -> PeriodicResult:
@@ -555,8 +558,9 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     figs = _figures(out, rnd, per, demo, invest) if s.figures else []
     log(f"{len(figs)} figures written")
 
+    table3 = Table3(rnd.rms, PAPER_RMS, rnd.spread, rnd.metrics, mt.metric_units())
     result = ReproductionResult(
-        settings=s, engine=engine, calibration=cal, table3=Table3(rnd.rms, PAPER_RMS, rnd.spread),
+        settings=s, engine=engine, calibration=cal, table3=table3,
         random=rnd, periodic=per, claims=tuple(claims), claims_further_rows=further,
         claims_summary=cl.summary(claims), best_row=BEST_ROW, best_vs_on=best_vs_on, figure4=demo,
         investigation=invest, figures=tuple(figs), wall_time_s=time.perf_counter() - t0,

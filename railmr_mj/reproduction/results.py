@@ -16,7 +16,7 @@ values they had when these were dicts.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
@@ -148,11 +148,14 @@ class Calibration(_Record):
 
 @dataclass(frozen=True)
 class Table3(_Record):
-    """``table3.json``: {row: RMS} mean over seeds, the paper's, and the spread (std over seeds)."""
+    """``table3.json``: {row: RMS} mean over seeds, the paper's, and the spread (std over seeds);
+    ``metrics``: {row: every registered metric, mean over seeds} with their ``units``."""
 
     rms: Mapping[str, Rms]
     paper: Mapping[str, Rms]
     spread: Mapping[str, Rms]
+    metrics: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    units: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -160,13 +163,15 @@ class RandomTable:
     """Table 3 runs (random input), every row and seed.
 
     ``results`` (the first seed's run of each row) and ``psds`` ({row: (f Hz, {key: PSD})},
-    averaged over seeds) are for the figures and not written to JSON.
+    averaged over seeds) are for the figures and not written to JSON; ``metrics`` holds every
+    registered metric of each row, mean over seeds.
     """
 
     per_seed: Mapping[str, tuple[RowSummary, ...]]
     rms: Mapping[str, Rms]
     spread: Mapping[str, Rms]
     results: Mapping[str, Any]
+    metrics: Mapping[str, Mapping[str, float]]
     psds: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]]
 
     @property
