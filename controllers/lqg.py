@@ -299,7 +299,7 @@ def discrete_kalman_model(ss: StateSpace, Qf, Rf, dt: float):
     Rd : ndarray, (9, 9)
         Rf/dt: the covariance of a sample of white noise of intensity Rf averaged over dt.
     """
-    from filterpy.common import van_loan_discretization
+    from filterpy.common import van_loan_discretization  # only the filterpy estimator needs it
 
     dt = _check_dt(dt)
     Qf = _check("Qf", Qf, (N_TRACK, N_TRACK))
@@ -346,7 +346,7 @@ def filterpy_kalman_filter(ss: StateSpace, Qf, Rf, dt: float, P0=None, x0=None):
     x0 : array_like, (18,), optional
         Initial estimate; default 0.
     """
-    from filterpy.kalman import KalmanFilter
+    from filterpy.kalman import KalmanFilter  # as above: filterpy only when that form is chosen
 
     F, Bu, Qd, Rd = discrete_kalman_model(ss, Qf, Rf, dt)
     kf = KalmanFilter(dim_x=N_STATE, dim_z=N_MEAS, dim_u=N_INPUT)
