@@ -550,12 +550,15 @@ class LQGController:
         """u_d = −K x̂ (N, force on the car body, positive up) of the last step, or None."""
         return None if self._fd is None else self._fd.copy()
 
-    def compiled_law(self) -> CompiledLQG | None:
+    def compiled_law(self, true_state: bool = False) -> CompiledLQG | None:
         """This law as matrices for the engines' compiled loops (``controllers/lqg_kernel.py``),
-        or None where it is not exactly that: another estimator, an oracle state, or a subclass
-        with its own ``step``."""
+        or None where it is not exactly that: another estimator, a ``step`` of its own (a
+        subclass's, or one set on the instance), or an ``oracle_state`` unless ``true_state``
+        (the caller's promise that the hook returns the state the engine hands the control
+        port: the law then reads that)."""
         est = self._est
-        if (type(self).step is not LQGController.step or self.oracle_state is not None
+        own_step = getattr(self.step, "__func__", None) is LQGController.step  # not overridden or patched
+        if (not own_step or (self.oracle_state is not None) != true_state
                 or not isinstance(est, SteadyStateEstimator)):
             return None
         c = np.ascontiguousarray
@@ -564,7 +567,7 @@ class LQGController:
             mats = (ZOH, c(est.Ad), c(est.Bd), unused, unused, np.zeros((N_MEAS, N_INPUT)))
         else:
             mats = (FOH, c(est.Ad), c(est.Bu), c(est.Bz0), c(est.Bz1), c(est.D))
-        return CompiledLQG(*mats, c(self.K), self._vmax, self._N, self._k, est._x0.copy())
+        return CompiledLQG(*mats, c(self.K), self._vmax, self._N, self._k, est._x0.copy(), true_state)
 
     def load_compiled_state(self, xhat: np.ndarray, s: np.ndarray, started: bool, fd: np.ndarray) -> None:
         """Take the state a compiled run of :meth:`compiled_law` ended in (``lqg_kernel``), so

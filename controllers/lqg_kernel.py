@@ -2,7 +2,7 @@
 
 The same operations, in the same order, as :meth:`controllers.lqg.LQGController.step` with the
 ``"steady"`` estimator (either hold of :class:`controllers.lqg.SteadyStateEstimator`), then
-u_d = −K x̂ and Equation 20, so the voltages are bit for bit those of the Python path
+u_d = −K x̂ (or −K x with the true state x, for the investigation's bounds) and Equation 20, so the voltages are bit for bit those of the Python path
 (``tests/test_compiled_law.py``). An engine uses it when the controller offers it
 (``LQGController.compiled_law``) and the run has no sensor noise, no control delay and a
 voltage device (``ControlPort.compiled_law``); otherwise it calls the controller from Python.
@@ -28,8 +28,9 @@ class CompiledLQG(NamedTuple):
 
     ``hold`` ZOH: x̂ ← Ad x̂ + Bd [u; y] with Bd (18, 13). FOH: z = y − D u and
     x̂ ← Ad x̂ + Bd u₀ + Bz0 z₀ + Bz1 (z − z₀) with Bd (18, 4), Bz0, Bz1 (18, 9), D (9, 4) (for
-    ZOH those three are unused zeros). K (4, 18), Equation 20's vmax (V), N (-), k (-), and the
-    initial estimate x0 (18,).
+    ZOH those three are unused zeros). K (4, 18), Equation 20's vmax (V), N (-), k (-), the
+    initial estimate x0 (18,), and ``true_state``: u_d = −K x on the engine's true state x
+    (``controllers.true_state_lqr.TrueStateLQG``, a bound) instead of −K x̂; x̂ is still updated.
     """
 
     hold: int
@@ -43,6 +44,7 @@ class CompiledLQG(NamedTuple):
     N: int
     k: float
     x0: np.ndarray
+    true_state: bool = False
 
     def start_state(self) -> tuple:
         """A fresh estimator state for :func:`lqg_step`: (x̂ = x0, s, started, fd, v)."""
@@ -51,7 +53,7 @@ class CompiledLQG(NamedTuple):
     def as_kernel(self) -> tuple:
         """The law as :func:`lqg_step` takes it (no x0; plain scalars)."""
         return (int(self.hold), self.Ad, self.Bd, self.Bz0, self.Bz1, self.D, self.K,
-                float(self.vmax), int(self.N), float(self.k))
+                float(self.vmax), int(self.N), float(self.k), bool(self.true_state))
 
 
 def input_error(t: float) -> ValueError:
@@ -60,12 +62,13 @@ def input_error(t: float) -> ValueError:
 
 
 @njit(cache=True)
-def lqg_step(law, xhat, s, started, u, y, fd, v):  # pragma: no cover - compiled
+def lqg_step(law, xhat, s, started, u, y, x, fd, v):  # pragma: no cover - compiled
     """One control step on measured forces u (N, 4) and accelerations y (9); writes the desired
-    forces fd (N) and voltages v (V). ``law`` = (hold, Ad, Bd, Bz0, Bz1, D, K, vmax, N, k);
-    ``xhat`` (18), ``s`` (13: the last [u; y], or [u; z] for FOH) and ``started`` (1, bool) are
-    the estimator's state. Returns False for a non-finite fd or u (v is then not written)."""
-    hold, Ad, Bd, Bz0, Bz1, D, K, vmax, N, k = law
+    forces fd (N) and voltages v (V). ``law`` = (hold, Ad, Bd, Bz0, Bz1, D, K, vmax, N, k,
+    true_state); ``xhat`` (18), ``s`` (13: the last [u; y], or [u; z] for FOH) and ``started``
+    (1, bool) are the estimator's state; x (18) is the true state, read only with true_state.
+    Returns False for a non-finite fd or u (v is then not written)."""
+    hold, Ad, Bd, Bz0, Bz1, D, K, vmax, N, k, true_state = law
     if hold == ZOH:
         if started[0]:
             xhat[:] = Ad @ xhat + Bd @ s
@@ -78,7 +81,7 @@ def lqg_step(law, xhat, s, started, u, y, fd, v):  # pragma: no cover - compiled
         s[4:] = z
     s[:4] = u
     started[0] = True
-    f = -(K @ xhat)
+    f = -(K @ x) if true_state else -(K @ xhat)
     fd[:] = f
     if not math.isfinite(f.sum() + u.sum()):
         return False

@@ -94,3 +94,15 @@ class TrueStateLQG:
     @property
     def desired_force(self) -> np.ndarray | None:
         return self.inner.desired_force
+
+    def compiled_law(self):
+        """The wrapped law on the true state for the engines' compiled loops, or None
+        (``LQGController.compiled_law``)."""
+        offer = getattr(self.inner, "compiled_law", None)
+        return None if offer is None else offer(true_state=True)
+
+    def load_compiled_state(self, xhat: np.ndarray, s: np.ndarray, started: bool, fd: np.ndarray,
+                            x: np.ndarray) -> None:
+        """After a compiled run: the wrapped controller's state, and x the last true state seen."""
+        self.inner.load_compiled_state(xhat, s, started, fd)
+        self._x = np.array(x, dtype=float)

@@ -8,7 +8,7 @@
   <compiler angle="radian"/>
 
   <option timestep="0.0005" gravity="0 0 0" integrator="RK4">
-    <flag contact="disable"/>
+    <flag constraint="disable" contact="disable"/>
   </option>
 
   <visual>

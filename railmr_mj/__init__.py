@@ -15,7 +15,11 @@ from __future__ import annotations
 
 import importlib
 
+from railmr_mj import numba_cache
+
 __version__ = "0.1.0"
+
+numba_cache.configure()  # before any kernel is defined: a cache per version of the kernel sources
 
 _API = {
     "RunSpec": "railmr_mj.sim.runspec",

@@ -2,7 +2,8 @@
 
 ``controllers/lqg_kernel.py`` repeats ``LQGController.step`` (steady estimator, ZOH or FOH
 hold, u_d = −K x̂, Equation 20) for the engines' compiled loops; ``ControlPort.compiled_law``
-offers it only where the port adds nothing (no noise, no delay, a voltage device).
+offers it only where the port adds nothing (no noise, no delay, a voltage device). The
+investigation's true-state bounds (``TrueStateLQG``) run the same law on the engine's state.
 """
 
 from __future__ import annotations
@@ -10,11 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from controllers.comfort_lqg import ComfortLQGController
+from controllers.lqg import LQGController
 from controllers.lqg_kernel import lqg_step
 from controllers.registry import make_controller
+from controllers.true_state_lqr import TrueStateLQG
 from railmr_mj.model.params import default_params
 from railmr_mj.sim import control_port
 from railmr_mj.sim.runspec import RunSpec
+from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
 
 FIELDS = ("q", "qd", "qdd", "passenger", "deflection", "deflection_rate", "force", "force_desired",
@@ -61,7 +66,7 @@ def test_non_finite_input_is_refused():
     state = law.start_state()
     v = state[4]
     ok = lqg_step(law.as_kernel(), state[0], state[1], state[2], np.array([np.nan, 0.0, 0.0, 0.0]),
-                  np.zeros(9), state[3], v)
+                  np.zeros(9), np.zeros(18), state[3], v)
     assert not ok and np.all(v == 0.0)
 
 
@@ -82,3 +87,33 @@ def test_controller_reads_as_after_python_steps(engine, mode, monkeypatch):
     assert np.array_equal(a.estimate, b.estimate) and np.array_equal(a.desired_force, b.desired_force)
     y, u = np.full(9, 0.1), np.full(4, 50.0)
     assert np.array_equal(a.step(0.5, y, u), b.step(0.5, y, u)) and np.array_equal(a.estimate, b.estimate)
+
+
+def _oracle_scenario(cls, engine: str) -> Scenario:
+    sc = RunSpec(mode="semiactive", track="fra6", duration=1.0, seed=3, engine=engine).scenario()
+    return Scenario(params=sc.params, profile=sc.profile, duration=sc.duration, mode="controlled",
+                    controller=TrueStateLQG(cls(sc.params, dt=sc.dt)), dt=sc.dt)
+
+
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+@pytest.mark.parametrize("cls", [LQGController, ComfortLQGController])  # ZOH and FOH holds
+def test_true_state_bound_compiled_equals_python(engine, cls, monkeypatch):
+    """The investigation's true-state LQG (u_d = −K x, x̂ still stepped) compiled is the Python
+    wrapper bit for bit, and ends in the same controller state."""
+    runs, ctls = [], []
+    for compiled in (True, False):
+        sc = _oracle_scenario(cls, engine)
+        if compiled:
+            law = control_port.ControlPort(sc, sc.make_device(), 1).compiled_law()
+            assert law is not None and law.true_state
+        else:
+            _python_path(monkeypatch)
+        runs.append(simulate(sc, engine=engine))
+        ctls.append(sc.controller)
+    for f in FIELDS:
+        assert np.array_equal(getattr(runs[0], f), getattr(runs[1], f), equal_nan=True), f
+    a, b = ctls
+    assert np.array_equal(a.inner.estimate, b.inner.estimate) and np.array_equal(a._x, b._x)
+    assert np.array_equal(a.desired_force, b.desired_force)
+    # The bound's force is not the estimate's: the true state was used, not x̂.
+    assert not np.allclose(a.desired_force, -(a.inner.K @ a.inner.estimate))

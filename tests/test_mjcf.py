@@ -254,3 +254,25 @@ def test_actuators_and_sensors_are_named():
                  "acc_truck_trailing", "angacc_car", "angacc_truck_leading",
                  "angacc_truck_trailing"):
         assert len(lay.sensors[name]) == 3
+
+
+@pytest.mark.parametrize("gravity", [False, True])
+def test_constraint_stage_is_empty_so_skipping_it_changes_nothing(params, gravity):
+    """The builder disables MuJoCo's constraint stage (speed). That is exact only while the
+    model has nothing for it: with the stage on, no constraint row appears, and a second of
+    motion steps to bit-equal states."""
+    model, _ = load_model(params, config="mr", gravity=gravity)
+    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    on = mujoco.MjModel.from_xml_string(build_mjcf(params, config="mr", gravity=gravity))
+    on.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    runs = []
+    for m in (model, on):
+        d = mujoco.MjData(m)
+        d.qvel[:] = 0.05 * np.sin(np.arange(m.nv) + 1.0)  # every joint moving
+        for k in range(2000):
+            d.ctrl[:] = 500.0 * np.sin(0.01 * k + np.arange(m.nu))
+            mujoco.mj_step(m, d)
+            assert d.nefc == 0
+        runs.append((d.qpos.copy(), d.qvel.copy(), d.qacc.copy()))
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)

@@ -113,8 +113,10 @@ def test_named_fields_are_identical(models):
         for f in FIELDS:
             np.testing.assert_array_equal(getattr(model, f), getattr(ref, f), err_msg=f)
         for f in OPTIONS:
-            np.testing.assert_array_equal(getattr(model.opt, f), getattr(ref.opt, f),
-                                          err_msg=f"opt.{f}")
+            want = getattr(ref.opt, f)
+            if f == "disableflags":  # added since: the empty constraint stage is skipped (test_mjcf.py)
+                want = want | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+            np.testing.assert_array_equal(getattr(model.opt, f), want, err_msg=f"opt.{f}")
         np.testing.assert_array_equal(_tendon_jacobian(model), _tendon_jacobian(ref))
 
 

@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike
 
 from railmr_mj.model.params import MRDamperParams
 
-__all__ = ["pack_params", "spencer_force", "spencer_advance", "SpencerDampers", "PK_ORDER",
+__all__ = ["pack_params", "spencer_force", "spencer_advance", "spencer_replay", "SpencerDampers", "PK_ORDER",
            "rest_force", "substep_count"]
 
 # Order of the packed parameter vector used by the kernels (units as in MRDamperParams).
@@ -285,6 +285,21 @@ def spencer_advance(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray,
         u[j] = vj if abs(un - vj) < 1e-9 else un
 
 
+@njit(cache=True)
+def spencer_replay(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray, x: np.ndarray,
+                   xdot: np.ndarray, v: np.ndarray, dt: float, nsub: int) -> np.ndarray:
+    """Forces (N, shape (T, N)) of N dampers driven along a given motion: ``spencer_force`` at
+    each sample x[k], ẋ[k] ((T, N), m and m/s), then ``spencer_advance`` to the next one under the
+    held command v (V, shape (N,)). The state (y, z, u) is left at the last sample."""
+    T = x.shape[0]
+    F = np.empty((T, y.shape[0]))
+    for k in range(T):
+        F[k] = spencer_force(y, z, u, pk, x[k], xdot[k])
+        if k + 1 < T:
+            spencer_advance(y, z, u, pk, x[k], xdot[k], x[k + 1], xdot[k + 1], v, dt, nsub)
+    return F
+
+
 def _as_vector(name: str, value: ArrayLike, n: int) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 0:
@@ -364,3 +379,20 @@ class SpencerDampers:
         spencer_advance(self._y, self._z, self._u, self.pk, _as_vector("x0", x0, self.n),
                         _as_vector("xd0", xd0, self.n), _as_vector("x1", x1, self.n),
                         _as_vector("xd1", xd1, self.n), v, float(dt), nsub)
+
+    def replay(self, x: ArrayLike, xdot: ArrayLike, v: ArrayLike, dt: float) -> np.ndarray:
+        """Forces (N, shape (T, n)) along a prescribed motion sampled every ``dt`` (s): x and ẋ
+        (T, n) (m, m/s), command v (V, scalar or (n,)) held throughout; the same as ``force``
+        then ``step`` at each sample, in one compiled loop. The state ends at the last sample."""
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
+        x, xdot = (np.ascontiguousarray(a, dtype=np.float64) for a in (x, xdot))
+        if x.ndim != 2 or x.shape[1] != self.n or xdot.shape != x.shape:
+            raise ValueError(f"x and xdot must both have shape (T, {self.n}), got {x.shape} and {xdot.shape}")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xdot))):
+            raise ValueError("x and xdot must be finite")
+        v = _as_vector("v", v, self.n)
+        if np.any(v < 0):
+            raise ValueError(f"voltage v must be >= 0 V, got {v}")
+        return spencer_replay(self._y, self._z, self._u, self.pk, x, xdot, v, float(dt),
+                              substep_count(dt, self.max_substep))

@@ -425,15 +425,9 @@ def damper_envelope(result, params: Params, t_start: float = 1.0) -> dict:
     vmax = params.damper_controller.vmax
     d = SpencerDampers(params.mr_damper, n=8)
     x, xd = result.deflection, result.deflection_rate
-    d.reset(x=np.concatenate([x[0], x[0]]), u=np.r_[np.zeros(4), np.full(4, vmax)])
     volts = np.r_[np.zeros(4), np.full(4, vmax)]
-    F = np.empty((x.shape[0], 8))
-    for k in range(x.shape[0]):
-        xx, vv = np.concatenate([x[k], x[k]]), np.concatenate([xd[k], xd[k]])
-        F[k] = -(d.force(xx, vv) - d.rest_force)
-        if k + 1 < x.shape[0]:
-            d.step(xx, vv, np.concatenate([x[k + 1], x[k + 1]]),
-                   np.concatenate([xd[k + 1], xd[k + 1]]), volts, result.dt)
+    d.reset(x=np.concatenate([x[0], x[0]]), u=volts)
+    F = -(d.replay(np.hstack([x, x]), np.hstack([xd, xd]), volts, result.dt) - d.rest_force)
     f0, fmax = F[:, :4], F[:, 4:]
     w = result.window(t_start)
     out = {"f0": f0, "fmax": fmax, "rms_f0": float(np.sqrt(np.mean(f0[w] ** 2))),
@@ -477,15 +471,10 @@ def equivalent_damping(params: Params, rate_amplitudes: np.ndarray, frequency: f
     amp = np.concatenate([rates, rates]) / om
     volts = np.r_[np.zeros(m), np.full(m, vmax)]
     d.reset(x=np.zeros(2 * m), u=volts)
-    F = np.empty((n + 1, 2 * m))
-    V = np.empty((n + 1, 2 * m))
-    for k in range(n + 1):
-        x, v = amp * math.sin(om * t[k]), amp * om * math.cos(om * t[k])
-        F[k] = d.force(x, v) - d.rest_force
-        V[k] = v
-        if k < n:
-            x1, v1 = amp * math.sin(om * t[k + 1]), amp * om * math.cos(om * t[k + 1])
-            d.step(x, v, x1, v1, volts, dt)
+    phase = om * t
+    X = amp * np.array([math.sin(p) for p in phase])[:, None]
+    V = amp * om * np.array([math.cos(p) for p in phase])[:, None]
+    F = d.replay(X, V, volts, dt) - d.rest_force
     last = t >= (cycles - 1) / frequency
     c = np.sum(F[last] * V[last], axis=0) / np.sum(V[last] ** 2, axis=0)
     fa = np.max(np.abs(F[last]), axis=0)

@@ -35,13 +35,15 @@ import json
 import math
 import sys
 import time
+from functools import partial
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from controllers.comfort_lqg import comfort_gain
 from controllers.lqg import lqr_gain, paper_weights
-from controllers.registry import CONTROL_DT, ModeEntry
+from controllers.registry import CONTROL_DT
 from railmr_mj.analysis import metrics as mt
 from railmr_mj.apps.manifest import manifest
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
@@ -93,8 +95,6 @@ from railmr_mj.reproduction.rows import (
     row_keys,
 )
 from railmr_mj.reproduction.run_pool import PERIODIC, RandomTrack, RunJob, RunPool
-from railmr_mj.sim.scenario import Scenario
-from railmr_mj.sim.simulate import simulate
 from railmr_mj.vocabulary import TABLE3_KEYS
 
 __all__ = ["reproduce", "Settings", "QUICK", "FULL", "PAPER_ROWS", "BEST_ROW", "TARGET_VERTICAL",
@@ -131,19 +131,6 @@ class _Log:
 # --------------------------------------------------------------------------------------------
 # Runs
 # --------------------------------------------------------------------------------------------
-
-def _run(params: Params, profile, duration: float, engine: str, dt: float,
-         mode: str = "controlled", controller=None):
-    sc = Scenario(params=params, profile=profile, duration=duration, mode=mode,
-                  controller=controller, dt=dt)
-    return simulate(sc, engine=engine)
-
-
-def _run_row(params: Params, entry: ModeEntry, profile, duration: float, engine: str, dt: float):
-    """One run of a Table 3 row: its registry mode, with a fresh controller if it has one."""
-    controller = make_row_controller(entry.name, params) if entry.factory is not None else None
-    return _run(params, profile, duration, engine, dt, entry.scenario_mode, controller)
-
 
 def _summary(res, params: Params, t_start: float) -> RowSummary:
     """RMS table, power, infeasibility and force sizes of one run."""
@@ -186,6 +173,11 @@ def _calibrate(params: Params, s: Settings, log, pool: RunPool) -> Calibration:
                        "linear scaling", passive_vertical_at_level_1=tuple(float(v) for v in rms1))
 
 
+def _random_jobs(params: Params, s: Settings, level: float, engine: str) -> list[RunJob]:
+    return [RunJob(params, e.name, RandomTrack(s.spectrum, s.duration, seed, level), s.duration,
+                   engine, s.dt) for seed in s.seeds for e in reproduction_rows()]
+
+
 def _random_table(params: Params, s: Settings, level: float, engine: str, log,
                   pool: RunPool) -> RandomTable:
     rows = reproduction_rows()
@@ -193,9 +185,7 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log,
     metrics: dict[str, list] = {e.row: [] for e in rows}
     keep: dict[str, object] = {}
     psd_sum: dict[str, list] = {}
-    jobs = [RunJob(params, e.name, RandomTrack(s.spectrum, s.duration, seed, level), s.duration,
-                   engine, s.dt) for seed in s.seeds for e in rows]
-    results = iter(pool.map(jobs))
+    results = iter(pool.map(_random_jobs(params, s, level, engine)))
     for n, seed in enumerate(s.seeds):
         for e in rows:
             res = next(results)
@@ -218,12 +208,15 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log,
                        metrics={k: mt.mean_and_spread(v)[0] for k, v in metrics.items()})
 
 
+def _periodic_jobs(params: Params, s: Settings, engine: str) -> list[RunJob]:
+    return [RunJob(params, e.name, PERIODIC, s.periodic_duration, engine, s.dt) for e in reproduction_rows()]
+
+
 def _periodic(params: Params, s: Settings, engine: str, log, pool: RunPool) -> PeriodicResult:
     prof = periodic_profile(params.periodic_track)
     out, keep, metrics = {}, {}, {}
     rows = reproduction_rows()
-    jobs = [RunJob(params, e.name, PERIODIC, s.periodic_duration, engine, s.dt) for e in rows]
-    for e, res in zip(rows, pool.map(jobs)):
+    for e, res in zip(rows, pool.map(_periodic_jobs(params, s, engine))):
         out[e.row] = _summary(res, params, s.t_start)
         keep[e.row] = res
         metrics[e.row] = res.metrics(s.t_start)
@@ -235,21 +228,51 @@ def _periodic(params: Params, s: Settings, engine: str, log, pool: RunPool) -> P
 # Investigation (analytic engine, first seed)
 # --------------------------------------------------------------------------------------------
 
-def _investigate(params: Params, s: Settings, cal: Calibration, rnd: RandomTable,
-                 per: PeriodicResult, engine: str, log, pool: RunPool) -> Investigation:
-    """Every diagnostic of the report's investigation, in the order the report discusses them."""
+@dataclasses.dataclass(frozen=True)
+class _Queued:
+    """The investigation's diagnostics that need no run of this reproduction, queued on the
+    workers right behind the planned runs (pending results)."""
+
+    gains: dict  # name -> full-state gain (4, 18) (_gains)
+    eq: object  # equivalent damping of the damper (inv.equivalent_damping)
+    viscous: Callable[[], ViscousSweep]
+    actuators: dict  # gains name -> spectral RMS of its ideal actuator
+    devices: dict  # (gains name, law) -> ideal-device run, for the laws without c_Off, c_On
+
+
+_FREE_LAWS = ((ACTUATOR, "ideal-force", 0, math.inf), (IDEAL_SEMIACTIVE, "ideal-semiactive", 0, math.inf))
+
+
+def _queue_diagnostics(params: Params, s: Settings, cal: Calibration, pool: RunPool) -> _Queued:
     gains = _gains(params)
+    prof = _sweep_track(params, s, cal.level)
+    run = partial(inv.device_run, t_start=s.t_start)
+    return _Queued(
+        gains=gains,
+        eq=pool.call(partial(inv.equivalent_damping, dt=2e-4, cycles=2), params, np.geomspace(3e-4, 0.5, 14)),
+        viscous=_viscous_sweep(params, s, cal.level_spectral, pool),
+        actuators={g: pool.call(inv.spectral_rms, params, s.spectrum, cal.level_spectral, "mr", K)
+                   for g, K in gains.items()},
+        devices={(g, label): pool.call(run, params, prof, s.sweep_duration, K, device, lo, hi)
+                 for g, K in gains.items() for label, device, lo, hi in _FREE_LAWS})
+
+
+def _investigate(params: Params, s: Settings, cal: Calibration, rnd: RandomTable,
+                 per: PeriodicResult, engine: str, log, pool: RunPool, queued: _Queued) -> Investigation:
+    """Every diagnostic of the report's investigation, in the order the report discusses them."""
+    gains = queued.gains
     sweep, prof, runs = _level_sweep(params, s, cal.level, log, pool)
     c_eff = _effective_damping(runs, s.t_start)
+    # The heavy diagnostics go to the workers; this process does the light ones meanwhile.
+    envelope = _envelopes(runs, params, s.t_start, pool)
+    ideal = _ideal_devices(params, prof, s, sweep, gains, c_eff, pool, queued.devices)
+    spectral = _ideal_spectral(params, s, cal.level_spectral, c_eff, queued.actuators, pool)
     estimator = _estimator_check(params, s, runs)
     feedthrough = inv.feedthrough_share(runs["passive"], prof, params, s.t_start)
     observability = inv.observability(params)
     modes = _car_body_modes(params, c_eff, gains)
-    envelope = _envelopes(runs, params, s.t_start)
-    eq = inv.equivalent_damping(params, np.geomspace(3e-4, 0.5, 14), dt=2e-4, cycles=2)
-    ideal = _ideal_devices(params, prof, s, sweep, gains, c_eff)
-    spectral = _ideal_spectral(params, s, cal.level_spectral, c_eff, gains)
-    viscous = _viscous_sweep(params, s, cal.level_spectral)
+    envelope, ideal, spectral = envelope(), ideal(), spectral()
+    eq, viscous = queued.eq.result(), queued.viscous()
     log("investigation: diagnostics done")
     initial = _initial_estimate(params, s, cal.level, engine, per, rnd, log, pool)
     return Investigation(
@@ -275,28 +298,37 @@ def _level_sweep(params: Params, s: Settings, level: float, log, pool: RunPool):
     calibrated level), which the other diagnostics use.
     """
     per_level: list[dict[str, RowSummary]] = []
-    all_runs = _sweep_runs(params, s, level, pool)
-    for m, runs in zip(s.sweep_levels, all_runs):
+    results = pool.map(_sweep_jobs(params, s, level))  # summarised as they come
+    first: dict = {}
+    for m in s.sweep_levels:
+        runs = {row: next(results) for row, _ in _sweep_keys()}
         per_level.append({k: _summary(res, params, s.t_start) for k, res in runs.items()})
+        first = first or runs
         log(f"investigation: level ×{m:g} done")
-    prof = random_track_for_run(s.spectrum, s.sweep_duration, params.vehicle, seed=s.seeds[0],
-                                level=s.sweep_levels[0] * level)  # the track of all_runs[0]
+    prof = _sweep_track(params, s, level)
     series = {k: tuple(p[k] for p in per_level) for k in per_level[0]}
     oracle = (ORACLE_PAPER, ORACLE_COMFORT)
     sweep = LevelSweep(levels=tuple(s.sweep_levels),
                        rows={k: v for k, v in series.items() if k not in oracle},
                        oracle={k: v for k, v in series.items() if k in oracle})
-    return sweep, prof, all_runs[0]
+    return sweep, prof, first
 
 
-def _sweep_runs(params: Params, s: Settings, level: float, pool: RunPool) -> list[dict]:
-    """Per level multiple: every Table 3 row, then the true-state LQG controllers (whose control
-    step is the engine step, as before), {row or oracle key: Result}."""
-    keys = [(e.row, e.name) for e in reproduction_rows()] + [(k, k) for k in (ORACLE_PAPER, ORACLE_COMFORT)]
-    jobs = [RunJob(params, name, RandomTrack(s.spectrum, s.sweep_duration, s.seeds[0], m * level),
-                   s.sweep_duration, INVESTIGATION_ENGINE, s.dt) for m in s.sweep_levels for _, name in keys]
-    results = iter(pool.map(jobs))
-    return [{row: next(results) for row, _ in keys} for _ in s.sweep_levels]
+def _sweep_track(params: Params, s: Settings, level: float):
+    """The track of the level sweep's first multiple (the calibrated level)."""
+    return random_track_for_run(s.spectrum, s.sweep_duration, params.vehicle, seed=s.seeds[0],
+                                level=s.sweep_levels[0] * level)
+
+
+def _sweep_keys() -> list[tuple[str, str]]:
+    """(row or oracle key, controller) of each run at one level: the Table 3 rows, then the
+    true-state LQG controllers (whose control step is the engine step, as before)."""
+    return [(e.row, e.name) for e in reproduction_rows()] + [(k, k) for k in (ORACLE_PAPER, ORACLE_COMFORT)]
+
+
+def _sweep_jobs(params: Params, s: Settings, level: float) -> list[RunJob]:
+    return [RunJob(params, name, RandomTrack(s.spectrum, s.sweep_duration, s.seeds[0], m * level),
+                   s.sweep_duration, INVESTIGATION_ENGINE, s.dt) for m in s.sweep_levels for _, name in _sweep_keys()]
 
 
 def _estimator_check(params: Params, s: Settings, runs: dict) -> dict[str, EstimatorTrack]:
@@ -331,44 +363,53 @@ def _car_body_modes(params: Params, c_eff: EffectiveDamping, gains: dict) -> Car
         comfort_lqr=inv.closed_loop_modes(params, gains[COMFORT_GAINS]))
 
 
-def _envelopes(runs: dict, params: Params, t_start: float) -> dict[str, dict]:
-    """Where each controlled row's desired force lies against the damper's 0 V / Vmax forces."""
-    out = {}
-    for key in controlled_rows():
-        env = inv.damper_envelope(runs[key], params, t_start)
-        out[key] = {k: v for k, v in env.items() if not isinstance(v, np.ndarray)}
-    return out
+def _envelope_shares(result, params: Params, t_start: float) -> dict:
+    """``inv.damper_envelope`` without its force arrays (what the report shows)."""
+    return {k: v for k, v in inv.damper_envelope(result, params, t_start).items() if not isinstance(v, np.ndarray)}
+
+
+def _envelopes(runs: dict, params: Params, t_start: float, pool: RunPool) -> Callable[[], dict[str, dict]]:
+    """Where each controlled row's desired force lies against the damper's 0 V / Vmax forces;
+    computed on the workers, returned by the call."""
+    pending = {key: pool.call(_envelope_shares, runs[key], params, t_start) for key in controlled_rows()}
+    return lambda: {key: f.result() for key, f in pending.items()}
 
 
 def _ideal_devices(params: Params, prof, s: Settings, sweep: LevelSweep, gains: dict,
-                   c_eff: EffectiveDamping) -> IdealDevices:
+                   c_eff: EffectiveDamping, pool: RunPool, queued: dict) -> Callable[[], IdealDevices]:
     """Ideal devices with the same gains, true state: what a force of this size could do.
-    References: the same profile's Passive On and real comfort row (time domain)."""
-    laws = ((ACTUATOR, "ideal-force", 0, math.inf), (IDEAL_SEMIACTIVE, "ideal-semiactive", 0, math.inf),
-            (BAND_0_ON, "ideal-semiactive", 0.0, c_eff.passive_on),
-            (BAND_OFF_ON, "ideal-semiactive", c_eff.passive_off, c_eff.passive_on))
-    runs = tuple(DeviceRun(g, label, inv.device_run(params, prof, s.sweep_duration, K, device, lo,
-                                                    hi, t_start=s.t_start))
-                 for g, K in gains.items() for label, device, lo, hi in laws)
-    return IdealDevices(passive_on=sweep.rows["passive_on"][0].rms,
-                        real_comfort=sweep.rows[COMFORT_ROW][0].rms, runs=runs)
+    References: the same profile's Passive On and real comfort row (time domain). Run on the
+    workers (``queued``: the runs of ``_FREE_LAWS``, already there); returned by the call."""
+    bands = ((BAND_0_ON, "ideal-semiactive", 0.0, c_eff.passive_on),
+             (BAND_OFF_ON, "ideal-semiactive", c_eff.passive_off, c_eff.passive_on))
+    run = partial(inv.device_run, t_start=s.t_start)
+    pending = {**queued, **{(g, label): pool.call(run, params, prof, s.sweep_duration, K, device, lo, hi)
+                            for g, K in gains.items() for label, device, lo, hi in bands}}
+    order = [(g, law[0]) for g in gains for law in _FREE_LAWS + bands]
+    return lambda: IdealDevices(passive_on=sweep.rows["passive_on"][0].rms,
+                                real_comfort=sweep.rows[COMFORT_ROW][0].rms,
+                                runs=tuple(DeviceRun(g, label, pending[g, label].result()) for g, label in order))
 
 
 def _ideal_spectral(params: Params, s: Settings, level_spectral: float, c_eff: EffectiveDamping,
-                    gains: dict) -> IdealSpectral:
-    """Exact ensemble values: ideal actuators against the viscous c_On dashpot."""
+                    actuators: dict, pool: RunPool) -> Callable[[], IdealSpectral]:
+    """Exact ensemble values: ideal actuators (``actuators``: pending, by gains name) against the
+    viscous c_On dashpot (on the workers; returned by the call)."""
     on = params.replace("vehicle", csz=c_eff.passive_on)
-    return IdealSpectral(
-        dashpot=inv.spectral_rms(on, s.spectrum, level_spectral, "passive"),
-        actuators={g: inv.spectral_rms(params, s.spectrum, level_spectral, "mr", K)
-                   for g, K in gains.items()})
+    dashpot = pool.call(inv.spectral_rms, on, s.spectrum, level_spectral, "passive")
+    return lambda: IdealSpectral(dashpot=dashpot.result(),
+                                 actuators={g: f.result() for g, f in actuators.items()})
 
 
-def _viscous_sweep(params: Params, s: Settings, level_spectral: float) -> ViscousSweep:
-    """No viscous secondary damper of any size gives the paper's Passive On (ensemble values)."""
-    return ViscousSweep(csz=VISCOUS_CSZ, rms=tuple(
-        inv.spectral_rms(params.replace("vehicle", csz=c), s.spectrum, level_spectral, "passive",
-                         n_freq=1500) for c in VISCOUS_CSZ))
+def _viscous_sweep(params: Params, s: Settings, level_spectral: float,
+                   pool: RunPool | None = None) -> Callable[[], ViscousSweep]:
+    """No viscous secondary damper of any size gives the paper's Passive On (ensemble values);
+    on the workers of ``pool`` (default: this process), returned by the call."""
+    pool = pool or RunPool(1)
+    spectral = partial(inv.spectral_rms, n_freq=1500)
+    rms = [pool.call(spectral, params.replace("vehicle", csz=c), s.spectrum, level_spectral, "passive")
+           for c in VISCOUS_CSZ]
+    return lambda: ViscousSweep(csz=VISCOUS_CSZ, rms=tuple(f.result() for f in rms))
 
 
 # --------------------------------------------------------------------------------------------
@@ -380,20 +421,22 @@ def with_damper(params: Params, damper: str) -> Params:
     return params.replace("mr_damper", **dataclasses.asdict(load_params(damper=damper).mr_damper))
 
 
-def _damper_side(name: str, params: Params, table: RandomTable, s: Settings, prof, K) -> DamperSide:
-    """One damper set's rows, band c_Off … c_On and its ideal-semiactive bound (first seed)."""
+def _damper_side(name: str, params: Params, table: RandomTable, s: Settings, prof, K,
+                 pool: RunPool) -> Callable[[], DamperSide]:
+    """One damper set's rows, band c_Off … c_On and its ideal-semiactive bound (first seed); the
+    bound runs on the workers, the side is returned by the call."""
     c_eff = _effective_damping(table.results, s.t_start)
-    band = inv.device_run(params, prof, s.duration, K, "ideal-semiactive", c_eff.passive_off,
-                          c_eff.passive_on, t_start=s.t_start)
-    return DamperSide(damper=name, rms=table.rms, metrics=table.metrics,
-                      seed1={k: v[0].rms for k, v in table.per_seed.items()},
-                      c_off=c_eff.passive_off, c_on=c_eff.passive_on,
-                      ideal_band={k: band[k] for k in TABLE3_KEYS})
+    band = pool.call(partial(inv.device_run, t_start=s.t_start), params, prof, s.duration, K,
+                     "ideal-semiactive", c_eff.passive_off, c_eff.passive_on)
+    return lambda: DamperSide(damper=name, rms=table.rms, metrics=table.metrics,
+                              seed1={k: v[0].rms for k, v in table.per_seed.items()},
+                              c_off=c_eff.passive_off, c_on=c_eff.passive_on,
+                              ideal_band={k: band.result()[k] for k in TABLE3_KEYS})
 
 
 def _best_viscous_csz(params: Params, s: Settings, cal: Calibration, invest: Investigation | None) -> float:
     """csz (N·s/m) of the viscous sweep with the lowest ensemble car-body vertical RMS."""
-    vs = invest.viscous_sweep if invest is not None else _viscous_sweep(params, s, cal.level_spectral)
+    vs = invest.viscous_sweep if invest is not None else _viscous_sweep(params, s, cal.level_spectral)()
     return vs.csz[min(range(len(vs.csz)), key=lambda i: vs.rms[i]["vertical"])]
 
 
@@ -407,14 +450,15 @@ def _damper_comparison(params: Params, s: Settings, cal: Calibration, rnd: Rando
     rnd_paper = _random_table(paper, s, cal.level, engine, log, pool)
     K = _gains(params)[COMFORT_GAINS]
     prof = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=s.seeds[0], level=cal.level)
-    sides = (_damper_side(DEFAULT_DAMPER, paper, rnd_paper, s, prof, K),
-             _damper_side(s.damper, params, rnd, s, prof, K))
-    free = inv.device_run(params, prof, s.duration, K, "ideal-semiactive", t_start=s.t_start)
+    sides = (_damper_side(DEFAULT_DAMPER, paper, rnd_paper, s, prof, K, pool),
+             _damper_side(s.damper, params, rnd, s, prof, K, pool))
+    free = pool.call(partial(inv.device_run, t_start=s.t_start), params, prof, s.duration, K, "ideal-semiactive")
     csz = _best_viscous_csz(params, s, cal, invest)
-    viscous = params.replace("vehicle", csz=csz)
-    per_seed = [mt.rms_table(_run(viscous, random_track_for_run(
-        s.spectrum, s.duration, params.vehicle, seed=seed, level=cal.level), s.duration, engine,
-        s.dt, "passive"), s.t_start) for seed in s.seeds]
+    viscous = params.replace("vehicle", csz=csz)  # the same tracks: they do not depend on csz
+    per_seed = [mt.rms_table(res, s.t_start) for res in pool.map(
+        [RunJob(viscous, "passive", RandomTrack(s.spectrum, s.duration, seed, cal.level), s.duration, engine, s.dt)
+         for seed in s.seeds])]
+    sides, free = tuple(side() for side in sides), free.result()
     log(f"damper comparison ({DEFAULT_DAMPER} vs {s.damper}): done")
     return DamperComparison(sides=sides, ideal_free={k: free[k] for k in TABLE3_KEYS},
                             best_viscous_csz=csz, best_viscous=mt.mean_and_spread(per_seed)[0],
@@ -429,28 +473,38 @@ def _damper_ranges(params: Params, s: Settings, invest: Investigation) -> dict[s
             for name in DAMPER_SETS}
 
 
+def _estimated_rows() -> list:
+    return [e for e in reproduction_rows() if e.factory is not None]
+
+
+def _initial_jobs(params: Params, s: Settings, level: float, engine: str) -> tuple[dict, list[str], list[RunJob]]:
+    """The true x(0) per input, the inputs run ("periodic", and "random" unless its x(0) = 0),
+    and their runs (per estimated row, per input)."""
+    prof_r = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=s.seeds[0], level=level)
+    x0 = {"periodic": inv.true_initial_state(params, periodic_profile(params.periodic_track)),
+          "random": inv.true_initial_state(params, prof_r)}
+    tracks = {"periodic": (PERIODIC, s.periodic_duration),
+              "random": (RandomTrack(s.spectrum, s.duration, s.seeds[0], level), s.duration)}
+    # The random track fades in from 0: then x(0) = 0 = x̂(0) and there is nothing to compare.
+    cases = ["periodic"] + (["random"] if np.any(x0["random"] != 0) else [])
+    jobs = [RunJob(params, e.name, *tracks[inp], engine, s.dt, x0=tuple(x0[inp].tolist()))
+            for e in _estimated_rows() for inp in cases]
+    return x0, cases, jobs
+
+
 def _initial_estimate(params: Params, s: Settings, level: float, engine: str, per: PeriodicResult,
                       rnd: RandomTable, log, pool: RunPool) -> InitialEstimateCheck:
     """x̂(0) = 0 (the controllers as built) against x̂(0) = the plant's true x(0), on the table's
     engine, paired with the table's own runs (periodic input, and the first random seed)."""
-    prof_p = periodic_profile(params.periodic_track)
-    track_r = RandomTrack(s.spectrum, s.duration, s.seeds[0], level)
-    prof_r = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=s.seeds[0], level=level)
-    x0 = {"periodic": inv.true_initial_state(params, prof_p),
-          "random": inv.true_initial_state(params, prof_r)}
-    cases = [("periodic", PERIODIC, s.periodic_duration, per.rms)]
-    if np.any(x0["random"] != 0):  # the random track fades in from 0: then x(0) = 0 = x̂(0)
-        cases.append(("random", track_r, s.duration, {k: v[0].rms for k, v in rnd.per_seed.items()}))
-    rows = [e for e in reproduction_rows() if e.factory is not None]
-    jobs = [RunJob(params, e.name, track, dur, engine, s.dt, x0=tuple(x0[inp].tolist()))
-            for e in rows for inp, track, dur, _ in cases]
+    x0, cases, jobs = _initial_jobs(params, s, level, engine)
+    refs = {"periodic": per.rms, "random": {k: v[0].rms for k, v in rnd.per_seed.items()}}
     results = iter(pool.map(jobs))
     changes: dict[str, dict] = {"periodic": {}, "random": {}}
     taus = {}
-    for e in rows:
+    for e in _estimated_rows():
         taus[e.row] = inv.estimator_time_constants(make_row_controller(e.name, params))
-        for inp, _, _, refs in cases:
-            changes[inp][e.row] = _estimate_change(next(results), s, refs[e.row], inp == "periodic")
+        for inp in cases:
+            changes[inp][e.row] = _estimate_change(next(results), s, refs[inp][e.row], inp == "periodic")
     claim7 = _claim7(per, {row: c.rms_x0_true for row, c in changes["periodic"].items()})
     log("investigation: initial estimate done")
     return InitialEstimateCheck(
@@ -511,34 +565,43 @@ def _energy_inputs(rnd: RandomTable, per: PeriodicResult) -> tuple[dict, dict, f
     return power, infeas, viscous
 
 
-def _figures(out: Path, rnd: RandomTable, per: PeriodicResult, demo: dict,
-             invest: Investigation | None, ranges: dict | None, vmax: float) -> list[str]:
-    d = out / "figures"
-    four = {k: rnd.psds[k] for k in PAPER_ROWS}
-    four_best = {**four, BEST_ROW: rnd.psds[BEST_ROW]}
+# Figures are drawn as soon as their data exists, while the workers run the later stages.
+_PAIR = ("semiactive", BEST_ROW)  # the rows of the force–voltage figures
+
+
+def _table_figures(d: Path, rnd: RandomTable, demo: dict) -> list[Path]:
+    """Figures 4–8: the damper controller and the random-input table's runs, into folder d."""
+    four_best = {**{k: rnd.psds[k] for k in PAPER_ROWS}, BEST_ROW: rnd.psds[BEST_ROW]}
     res4 = {k: rnd.results[k] for k in PAPER_ROWS}
-    pair = ("semiactive", BEST_ROW)
-    files = [
+    return [
         fg.figure4(demo, d / "fig4_damper_controller.png"),
         fg.figure_psd_carbody(four_best, d / "fig5_psd_carbody.png"),
         fg.figure_passenger(four_best, res4, "fr", d / "fig6_passenger_fr.png", fig_no=6),
         fg.figure_passenger(four_best, res4, "rl", d / "fig7_passenger_rl.png", fig_no=7),
-        fg.figure_force_voltage({k: rnd.results[k] for k in pair}, d / "fig8_force_voltage_random.png",
+        fg.figure_force_voltage({k: rnd.results[k] for k in _PAIR}, d / "fig8_force_voltage_random.png",
                                 "Figure 8 — damper lr (MRD_szlr), random input"),
+    ]
+
+
+def _periodic_figures(d: Path, per: PeriodicResult) -> list[Path]:
+    """Figures 9–10: the periodic input's runs."""
+    return [
         fg.figure_periodic_carbody({k: per.results[k] for k in (*PAPER_ROWS, BEST_ROW)},
                                    d / "fig9_periodic_carbody.png"),
-        fg.figure_force_voltage({k: per.results[k] for k in pair},
+        fg.figure_force_voltage({k: per.results[k] for k in _PAIR},
                                 d / "fig10_force_voltage_periodic.png",
                                 "Figure 10 — damper lr (MRD_szlr), periodic input"),
     ]
-    if invest is not None:
-        files += [
-            fg.figure_level_sweep(invest.level_sweep, d / "figA_level_sweep.png"),
-            fg.figure_damper_range(ranges, _rate_marks(invest, per), d / "figB_damper_range.png",
-                                   vmax=vmax),
-            fg.figure_estimator(invest.estimator, d / "figC_estimator.png"),
-        ]
-    return [str(Path(f).relative_to(out)) for f in files]
+
+
+def _investigation_figures(d: Path, invest: Investigation, per: PeriodicResult, ranges: dict,
+                           vmax: float) -> list[Path]:
+    """Figures A–C: the level sweep, the damper's range, the estimators."""
+    return [
+        fg.figure_level_sweep(invest.level_sweep, d / "figA_level_sweep.png"),
+        fg.figure_damper_range(ranges, _rate_marks(invest, per), d / "figB_damper_range.png", vmax=vmax),
+        fg.figure_estimator(invest.estimator, d / "figC_estimator.png"),
+    ]
 
 
 def _rate_marks(invest: Investigation, per: PeriodicResult) -> dict[str, float]:
@@ -569,6 +632,17 @@ def _manifest(r: ReproductionResult, params: Params, quick: bool) -> dict:
                      "settle_s": s.t_start, "investigation_engine": INVESTIGATION_ENGINE},
                     engine=r.engine, params=params, seed=None, n_steps=n_steps, dt=s.dt,
                     command=None, wall_time=r.wall_time_s)
+
+
+def _planned_jobs(params: Params, s: Settings, level: float, engine: str) -> list[RunJob]:
+    """Every run after calibration that does not wait for another's result, in the order the
+    stages take them (``RunPool.prefetch``: the workers never wait for this process)."""
+    jobs = _random_jobs(params, s, level, engine) + _periodic_jobs(params, s, engine)
+    if s.investigation:
+        jobs += _sweep_jobs(params, s, level) + _initial_jobs(params, s, level, engine)[2]
+    if s.damper != DEFAULT_DAMPER:
+        jobs += _random_jobs(with_damper(params, DEFAULT_DAMPER), s, level, engine)
+    return jobs
 
 
 def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Params | None = None,
@@ -619,19 +693,26 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     log(f"engine {engine}, {len(s.seeds)} seeds × {s.duration:g} s ({'quick' if quick else 'full'}), "
         f"damper {damper}")
 
+    d = out / "figures"
+    figs: list[Path] = []
     with RunPool(workers) as pool:
         cal = _calibrate(params, s, log, pool)
-        rnd = _random_table(params, s, cal.level, engine, log, pool)
-        per = _periodic(params, s, engine, log, pool)
+        pool.prefetch(_planned_jobs(params, s, cal.level, engine))
+        queued = _queue_diagnostics(params, s, cal, pool) if s.investigation else None
         demo = figure4_demo(params)
-        invest = _investigate(params, s, cal, rnd, per, engine, log, pool) if s.investigation else None
+        rnd = _random_table(params, s, cal.level, engine, log, pool)
+        figs += _table_figures(d, rnd, demo) if s.figures else []
+        per = _periodic(params, s, engine, log, pool)
+        figs += _periodic_figures(d, per) if s.figures else []
+        invest = _investigate(params, s, cal, rnd, per, engine, log, pool, queued) if s.investigation else None
         comparison = _damper_comparison(params, s, cal, rnd, invest, engine, log, pool)
     claims, further = _check_claims(rnd, per, demo)
     best_vs_on = {k: mt.reduction(rnd.rms[BEST_ROW][k], rnd.rms["passive_on"][k]) for k in TABLE3_KEYS}
     log("claims checked")
-    ranges = _damper_ranges(params, s, invest) if invest is not None and s.figures else None
-    vmax = params.damper_controller.vmax
-    figs = _figures(out, rnd, per, demo, invest, ranges, vmax) if s.figures else []
+    if invest is not None and s.figures:
+        ranges = _damper_ranges(params, s, invest)
+        figs += _investigation_figures(d, invest, per, ranges, params.damper_controller.vmax)
+    figs = [str(Path(f).relative_to(out)) for f in figs]
     log(f"{len(figs)} figures written")
 
     table3 = Table3(rnd.rms, PAPER_RMS, rnd.spread, rnd.metrics, mt.metric_units())

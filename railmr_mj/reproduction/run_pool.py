@@ -12,7 +12,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import os
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Generic, Iterator, Sequence, TypeVar
 
 from controllers.comfort_lqg import ComfortLQGController
 from controllers.lqg import LQGController
@@ -27,11 +27,12 @@ from railmr_mj.reproduction.rows import make_row_controller
 from railmr_mj.sim.scenario import Result, Scenario
 from railmr_mj.sim.simulate import simulate
 
-__all__ = ["RunJob", "RunPool", "run_job", "RandomTrack", "PERIODIC"]
+__all__ = ["RunJob", "RunPool", "Deferred", "run_job", "RandomTrack", "PERIODIC"]
 
 # The true-state LQGs of the investigation (bounds): their controller class, stepped at the engine dt.
 _ORACLES = {ORACLE_PAPER: LQGController, ORACLE_COMFORT: ComfortLQGController}
 PERIODIC = ("periodic",)
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -81,12 +82,33 @@ def run_job(job: RunJob) -> Result:
     return simulate(sc, engine=job.engine)
 
 
+class Deferred(Generic[T]):
+    """A call of the one-process pool, made on the first ``result()`` (the Future's method)."""
+
+    def __init__(self, fn: Callable[..., T], args: tuple) -> None:
+        self._call: tuple | None = (fn, args)
+        self._value: T | None = None
+
+    def result(self) -> T:
+        if self._call is not None:
+            fn, args = self._call
+            self._value, self._call = fn(*args), None
+        return self._value
+
+
 class RunPool:
-    """``with RunPool(workers) as pool: pool.map(jobs)``; workers None = every core."""
+    """``with RunPool(workers) as pool: pool.map(jobs)``; workers None = every core.
+
+    ``prefetch(jobs)`` queues runs ahead of the stage that needs them, so the workers go on
+    while this process summarises the previous stage; ``map`` then takes the queued run of an
+    equal job instead of starting it again. With one worker both run in this process, in
+    ``map``'s order. Either way the results are those of the sequential loop.
+    """
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, int(os.cpu_count() or 1) if workers is None else int(workers))
         self._pool: cf.ProcessPoolExecutor | None = None
+        self._queued: dict[RunJob, list[cf.Future]] = {}
 
     def __enter__(self) -> "RunPool":
         if self.workers > 1:
@@ -94,11 +116,34 @@ class RunPool:
         return self
 
     def __exit__(self, *exc) -> None:
+        self._queued.clear()
         if self._pool is not None:
             self._pool.shutdown(wait=exc[0] is None, cancel_futures=exc[0] is not None)
 
-    def map(self, jobs: Sequence[RunJob]) -> list[Result]:
-        """Results in the order of ``jobs``."""
-        if self._pool is None or len(jobs) < 2:
-            return [run_job(j) for j in jobs]
-        return list(self._pool.map(run_job, jobs))
+    def prefetch(self, jobs: Sequence[RunJob]) -> None:
+        """Queue ``jobs`` on the workers now (nothing with one worker)."""
+        if self._pool is not None:
+            for j in jobs:
+                self._queued.setdefault(j, []).append(self._pool.submit(run_job, j))
+
+    def call(self, fn: Callable[..., T], *args) -> "cf.Future[T] | Deferred[T]":
+        """``fn(*args)`` on a worker, behind the queued runs (``fn`` and ``args`` picklable;
+        ``fn`` pure); with one worker, a :class:`Deferred` that calls it here on ``result()``."""
+        return Deferred(fn, args) if self._pool is None else self._pool.submit(fn, *args)
+
+    def map(self, jobs: Sequence[RunJob]) -> Iterator[Result]:
+        """Results in the order of ``jobs``, each as soon as it is there (every job is started
+        by this call)."""
+        if self._pool is None or (len(jobs) < 2 and not any(j in self._queued for j in jobs)):
+            return (run_job(j) for j in jobs)
+        futures = [self._take(j) for j in jobs]
+        return (f.result() for f in futures)
+
+    def _take(self, job: RunJob) -> cf.Future:
+        queued = self._queued.get(job)
+        if not queued:
+            return self._pool.submit(run_job, job)
+        future = queued.pop(0)
+        if not queued:
+            del self._queued[job]
+        return future

@@ -78,18 +78,24 @@ class ControlPort:
     def compiled_law(self) -> CompiledLQG | None:
         """The controller's law for a compiled loop (``controllers/lqg_kernel.py``), when this
         port would add nothing to it: no sensor noise, no delay, no true state, voltages to a
-        compiled device. None otherwise (the controller is then called from Python)."""
+        compiled device. None otherwise (the controller is then called from Python). A
+        controller that reads the true state offers a law that reads it too."""
         offer = getattr(self.controller, "compiled_law", None)
-        if (offer is None or self._noise > 0 or self._pending or self._true_state
+        if (offer is None or self._noise > 0 or self._pending
                 or self._device.command != "voltage" or self._device.kernel == KERNEL_PYTHON):
             return None
         return offer()
 
-    def end_compiled(self, state: tuple) -> None:
+    def end_compiled(self, state: tuple, X: np.ndarray) -> None:
         """After a run with the compiled law: its state (x̂, s, started, fd, v) back into the
-        controller and this port's last command."""
+        controller and this port's last command. ``X`` (T+1, 18) are the run's states: a
+        true-state controller also gets the one of its last control step."""
         xhat, s, started, fd, v = state
-        self.controller.load_compiled_state(xhat, s, bool(started[0]), fd)
+        if self._true_state:
+            last = (X.shape[0] - 2) // self.every * self.every
+            self.controller.load_compiled_state(xhat, s, bool(started[0]), fd, X[last])
+        else:
+            self.controller.load_compiled_state(xhat, s, bool(started[0]), fd)
         self.v = self.command = v.copy()
 
     def _delayed(self, command: np.ndarray) -> np.ndarray:

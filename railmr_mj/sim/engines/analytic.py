@@ -87,7 +87,7 @@ def controlled_segment(k0, k1, every, X, U, Uf, W, disc, S, dev, limits, out, la
     for a in range(k0, k1, every):
         b = min(a + every, k1)
         y = Co @ X[a] + D @ U[a] + H @ W[a]
-        if not lqg_step(law, xhat, s, started, U[a], y, fd, v):
+        if not lqg_step(law, xhat, s, started, U[a], y, X[a], fd, v):
             return -1, a
         for i in range(4):
             v[i] = min(max(v[i], 0.0), vmax)  # the amplifier saturates (ControlPort.update)
@@ -177,7 +177,7 @@ def _loop_compiled_law(sc, ss, S, t, X, U, Uf, W, disc, dev, port, law, progress
         if bad >= 0:
             bar.close()
             raise SimulationDiverged(float(t[bad]), X[bad].copy(), "check the track level and parameters")
-    port.end_compiled(est)
+    port.end_compiled(est, X)
     bar.close()
 
 

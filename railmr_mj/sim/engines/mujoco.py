@@ -174,7 +174,7 @@ def _loop(sc, r: _Run, dev, port, X, defl, rate, U, Uf, sens, progress) -> None:
             checked = last
         k = k1
     if law is not None:
-        port.end_compiled(law[1])
+        port.end_compiled(law[1], X)
     bar.close()
 
 

@@ -206,6 +206,9 @@ def _set_options(spec: mujoco.MjSpec, gravity: bool) -> None:
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     spec.option.gravity = [0.0, 0.0, -GRAVITY] if gravity else [0.0, 0.0, 0.0]
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # geoms are visual only
+    # No joint limits, equalities or friction loss: the constraint stage has nothing to solve
+    # (skipping it gives bit-equal states, tests/test_mjcf.py) and costs 3 % of a step.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
     spec.visual.global_.azimuth = -130.0
     spec.visual.global_.elevation = -20.0
     spec.visual.map.znear = 0.01

@@ -115,7 +115,7 @@ def control(k, n_steps, every, rec, law, est, ctl):  # pragma: no cover (compile
     y = np.empty(acc_i.size)
     for i in range(acc_i.size):
         y[i] = acc_sign[i] * sens[k, acc_i[i]]
-    if not lqg_step(law, est[0], est[1], est[2], U[k], y, fd, v):
+    if not lqg_step(law, est[0], est[1], est[2], U[k], y, rec[3][k], fd, v):
         return False
     for i in range(v.size):
         v[i] = min(max(v[i], 0.0), vmax)  # the amplifier saturates (ControlPort.update)

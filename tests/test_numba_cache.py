@@ -1,0 +1,101 @@
+"""numba's cache folder follows the kernel sources (``railmr_mj/numba_cache.py``).
+
+numba re-compiles a cached kernel only when its own file changes; railmr keeps the cache in a
+folder named by a hash of every kernel file, so a change to any of them (or to a kernel another
+kernel calls) cannot load stale machine code. These tests check the folder and the rule that
+makes the hash complete: kernels read no module-level constant of a file outside the hash.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import types
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from numba.core.registry import CPUDispatcher
+
+from railmr_mj import numba_cache
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _tree(tmp_path: Path) -> Path:
+    pkg = tmp_path / "railmr_mj"
+    pkg.mkdir()
+    (pkg / "kernel.py").write_text("from numba import njit\n\n\n@njit\ndef f(x):\n    return x\n")
+    (pkg / "plot.py").write_text("import numpy as np\n")
+    return pkg
+
+
+def test_hash_follows_kernel_files_only(tmp_path):
+    pkg = _tree(tmp_path)
+    h0 = numba_cache.source_hash([pkg])
+    assert [p.name for p in numba_cache.kernel_sources([pkg])] == ["kernel.py"]
+    (pkg / "plot.py").write_text("import numpy as np  # edited\n")
+    assert numba_cache.source_hash([pkg]) == h0  # a file without kernels: same cache
+    (pkg / "kernel.py").write_text("from numba import njit\n\n\n@njit\ndef f(x):\n    return 2 * x\n")
+    assert numba_cache.source_hash([pkg]) != h0
+
+
+def test_kernels_cache_in_the_hashed_folder():
+    folder = numba_cache.cache_dir()
+    assert folder.name == f"railmr-{numba_cache.source_hash()}"
+    assert numba.config.CACHE_DIR == str(folder)
+    from railmr_mj.model.mr_damper import spencer_force
+    assert Path(spencer_force._cache._cache_path).is_relative_to(folder)
+
+
+def test_configure_is_idempotent_and_respects_the_users_folder(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    first = numba_cache.configure()
+    assert first.parent == tmp_path and numba.config.CACHE_DIR == str(first)
+    assert numba_cache.configure() == first  # a child process inheriting the variable
+
+
+def _module_constants(path: Path, hashed: set[str]) -> set[str]:
+    """Names a module of the hash may let its kernels read: its own module-level assignments
+    and what it imports from other modules of the hash."""
+    names = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.ImportFrom) and node.module in hashed:
+            names |= {a.asname or a.name for a in node.names}
+        targets = node.targets if isinstance(node, ast.Assign) else \
+            [node.target] if isinstance(node, ast.AnnAssign) else []
+        for t in targets:
+            names |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
+    return names
+
+
+def _module_name(path: Path) -> str:
+    return ".".join(path.relative_to(ROOT).with_suffix("").parts)
+
+
+HASHED = {_module_name(p) for p in numba_cache.kernel_sources()}
+
+
+@pytest.mark.parametrize("path", numba_cache.kernel_sources(), ids=lambda p: p.name)
+def test_kernels_read_constants_only_of_hashed_files(path):
+    mod = importlib.import_module(_module_name(path))
+    allowed = _module_constants(path, HASHED)
+    kernels = [v for v in vars(mod).values() if isinstance(v, CPUDispatcher) and v.__module__ == mod.__name__]
+    for k in kernels:
+        for name in k.py_func.__code__.co_names:
+            value = k.py_func.__globals__.get(name)
+            if isinstance(value, types.ModuleType):
+                if value.__name__.split(".")[0] in numba_cache.PACKAGES:
+                    assert value.__name__ in HASHED, f"{k.__name__} reads module {value.__name__}"
+            elif isinstance(value, (int, float, complex, str, bytes, tuple, np.ndarray, np.generic)):
+                assert name in allowed, f"{k.__name__} reads constant {name} from outside the hashed files"
+
+
+def test_the_rule_sees_the_kernels():
+    """The check above covers the kernels that call across files (or it would prove nothing)."""
+    assert {"railmr_mj.model.mr_damper", "railmr_mj.sim.devices", "railmr_mj.sim.engines.analytic",
+            "railmr_mj.sim.mujoco.stepping", "controllers.lqg_kernel"} <= HASHED
+    analytic = importlib.import_module("railmr_mj.sim.engines.analytic")
+    assert isinstance(analytic.segment, CPUDispatcher) and "KERNEL_NONE" in analytic.segment.py_func.__code__.co_names

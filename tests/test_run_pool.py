@@ -1,0 +1,36 @@
+"""The reproduction's pool: queued runs and calls give the sequential loop's results, in order."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from railmr_mj.model.params import default_params
+from railmr_mj.reproduction.run_pool import Deferred, RandomTrack, RunJob, RunPool, run_job
+
+P = default_params()
+
+
+def _job(mode: str, seed: int) -> RunJob:
+    return RunJob(P, mode, RandomTrack("fra6", 0.5, seed, 0.04), 0.5, "analytic", 5e-4)
+
+
+def test_prefetched_runs_are_the_sequential_ones_in_map_order():
+    jobs = [_job("passive-on", 1), _job("semiactive", 2), _job("passive-on", 1)]
+    want = [run_job(j) for j in jobs]
+    with RunPool(2) as pool:
+        pool.prefetch(jobs[:2])
+        got = list(pool.map(jobs[::-1]))  # the queued two are taken, the third started now
+    for g, w in zip(got, want[::-1]):
+        assert np.array_equal(g.q, w.q) and np.array_equal(g.voltage_command, w.voltage_command)
+    assert not np.array_equal(got[0].q, got[1].q)  # two different runs: order is checked
+
+
+def test_calls_run_on_workers_and_deferred_in_one_process():
+    calls = []
+    with RunPool(1) as pool:
+        d = pool.call(calls.append, 1)
+        assert isinstance(d, Deferred) and calls == []  # nothing until asked
+        d.result(), d.result()
+        assert calls == [1]  # once
+    with RunPool(2) as pool:
+        assert pool.call(np.hypot, 3.0, 4.0).result() == 5.0
