@@ -1,13 +1,13 @@
 """Where an engine's time goes: track, compiled steps (plant or MuJoCo, damper device), controller, rest.
 
-    python benchmarks/bench_profile.py [--duration 10] [--modes passive-on,semiactive] [--repeats 3]
+    python benchmarks/bench_profile.py [--duration 10] [--modes passive-on,semiactive,...] [--repeats 3]
 
 One run of each mode on each engine (FRA class 6, paper level, seed 1, dt = 5e-4 s) with timers
 around the engine's pieces (median of ``--repeats`` runs):
 
 * track: ``wheelset_inputs`` (the rails under the four wheelsets at every step);
 * compiled steps: ``analytic.segment`` or ``mujoco.stepping.steps`` (plant or MuJoCo + device),
-  and with an LQG law compiled into the loop (``controllers/lqg_kernel.py``) the law too
+  and with a law compiled into the loop (``controllers/law_kernel.py``: LQG, velocity laws) the law too
   (``analytic.controlled_segment``, ``stepping.steps_with_law``);
 * device: the run's own damper kernels replayed alone on its recorded deflections and
   commands (part of the compiled steps);
@@ -137,14 +137,14 @@ def profile(engine: str, mode: str, duration: float) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0)
-    ap.add_argument("--modes", default="passive-on,semiactive")
+    ap.add_argument("--modes", default="passive-on,semiactive,semiactive-comfort,skyhook,modal-skyhook")
     ap.add_argument("--engines", default="analytic,mujoco")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
     n = int(round(args.duration / 5e-4))
     print(f"per engine step (µs), median of {args.repeats} runs of {args.duration:g} s ({n} steps); "
           "'device' and 'mj_step' are parts of 'compiled steps'")
-    print(f"{'engine':<9} {'mode':<11} {'× real time':>11} {'total':>7} {'track':>6} {'compiled':>8} "
+    print(f"{'engine':<9} {'mode':<19} {'× real time':>11} {'total':>7} {'track':>6} {'compiled':>8} "
           f"{'device':>7} {'mj_step':>8} {'control':>8} {'rest':>6}   engine / mj_step (moving, at rest)")
     for engine in args.engines.split(","):
         for mode in args.modes.split(","):
@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
             mj = f"{us['mj_step']:8.1f}" if "mj_step" in us else f"{'–':>8}"
             ratio = (f"   {med['total'] / med['mj_step']:.2f}×, {med['total'] / med['mj_step_rest']:.2f}×"
                      if "mj_step" in med else "")
-            print(f"{engine:<9} {mode:<11} {args.duration / med['total']:11.1f} {us['total']:7.1f} "
+            print(f"{engine:<9} {mode:<19} {args.duration / med['total']:11.1f} {us['total']:7.1f} "
                   f"{us['track']:6.1f} {us['steps']:8.1f} {us['device']:7.1f} {mj} "
                   f"{us['controller']:8.1f} {us['rest']:6.1f}{ratio}")
     return 0

@@ -23,6 +23,9 @@ class Groundhook(VelocityLaw):
     def desired(self, qd: np.ndarray) -> np.ndarray:
         return self.gains.c_ground * self.kin.truck_velocity(qd)
 
+    def terms(self) -> tuple[float | None, float | None]:
+        return None, self.gains.c_ground
+
 
 def make(params: Params, dt: float, wheelset_input: str) -> Groundhook:
     return Groundhook(params, dt)

@@ -24,6 +24,10 @@ class Hybrid(VelocityLaw):
         return (-g.hybrid_alpha * g.c_sky * self.kin.car_velocity(qd)
                 + (1.0 - g.hybrid_alpha) * g.c_ground * self.kin.truck_velocity(qd))
 
+    def terms(self) -> tuple[float | None, float | None]:
+        g = self.gains
+        return -g.hybrid_alpha * g.c_sky, (1.0 - g.hybrid_alpha) * g.c_ground
+
 
 def make(params: Params, dt: float, wheelset_input: str) -> Hybrid:
     return Hybrid(params, dt)

@@ -18,9 +18,10 @@ from numba import njit
 
 from controllers.damper_controller import _signum_1d
 
-__all__ = ["CompiledLQG", "lqg_step", "input_error", "ZOH", "FOH"]
+__all__ = ["CompiledLQG", "lqg_step", "input_error", "ZOH", "FOH", "N_FIELDS"]
 
 ZOH, FOH = 0, 1  # holds of the steady estimator
+N_FIELDS = 11  # length of CompiledLQG.as_kernel(): how controllers/law_kernel.py tells it apart
 
 
 class CompiledLQG(NamedTuple):

@@ -25,6 +25,9 @@ class ContinuousSkyhook(VelocityLaw):
     def desired(self, qd: np.ndarray) -> np.ndarray:
         return -self.gains.c_sky * self.kin.car_velocity(qd)
 
+    def terms(self) -> tuple[float | None, float | None]:
+        return -self.gains.c_sky, None
+
 
 def make(params: Params, dt: float, wheelset_input: str) -> ContinuousSkyhook:
     return ContinuousSkyhook(params, dt)

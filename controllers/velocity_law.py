@@ -21,8 +21,16 @@ import numpy as np
 from railmr_mj.model.params import Params
 
 from .velocity_estimate import BandLimitedIntegrator, DamperKinematics
+from .velocity_kernel import CompiledVelocityLaw
 
 __all__ = ["VelocityLaw"]
+
+
+def _as_blas(a: np.ndarray) -> np.ndarray:
+    """``a`` in its own memory order where it has one: numba's matrix products then make the
+    BLAS call numpy makes, so the compiled law rounds as the Python one (a C copy of a Fortran
+    array would be summed in another order)."""
+    return a if a.flags.c_contiguous or a.flags.f_contiguous else np.ascontiguousarray(a)
 
 
 class VelocityLaw:
@@ -56,6 +64,36 @@ class VelocityLaw:
     def desired(self, qd: np.ndarray) -> np.ndarray:
         """f_d (N, (4,)) from the estimated coordinate rates q̇ (9,)."""
         raise NotImplementedError
+
+    def terms(self) -> tuple[float | None, float | None]:
+        """(a_car, a_truck) (N·s/m) with ``desired`` = a_car·(car velocities) + a_truck·(truck
+        velocities), None for a term it does not have, in that order of operations; or None for
+        a law not of that form (it then has no compiled law)."""
+        return None
+
+    def compiled_law(self) -> CompiledVelocityLaw | None:
+        """This law for the engines' compiled loops (``controllers/velocity_kernel.py``), or None
+        where it is not exactly that: ``terms`` not given by the class that defines ``desired``,
+        or a ``step`` or ``voltages`` of its own."""
+        def owner(name: str) -> type:
+            return next(c for c in type(self).__mro__ if name in vars(c))
+
+        own = all(getattr(getattr(self, n), "__func__", None) is getattr(VelocityLaw, n) for n in ("step", "voltages"))
+        terms = self.terms() if owner("terms") is owner("desired") else None
+        if terms is None or not own or type(self._vel) is not BandLimitedIntegrator:
+            return None
+        a_car, a_truck = terms
+        return CompiledVelocityLaw(
+            *(_as_blas(a) for a in (self._vel._ad, self._vel._bd, self.kin.car, self.kin.truck)),
+            0.0 if a_car is None else a_car, 0.0 if a_truck is None else a_truck,
+            a_car is not None, a_truck is not None, bool(self.continuous), float(self.gains.rate_floor),
+            self._vmax, float(self._c1a), float(self._c1b))
+
+    def load_compiled_state(self, x: np.ndarray, unused: np.ndarray, started: bool, fd: np.ndarray) -> None:
+        """Take the state a compiled run of :meth:`compiled_law` ended in (integrator state x
+        (2, 9), desired forces fd (N)), as after Python steps."""
+        self._vel._x = np.array(x, dtype=float)
+        self._fd = np.array(fd, dtype=float)
 
     def voltages(self, fd: np.ndarray, rate: np.ndarray) -> np.ndarray:
         """Command voltages (V) for desired forces ``fd`` (N) at deflection rates ``rate`` (m/s)."""

@@ -1,9 +1,10 @@
-"""The LQG law inside the engines' compiled loops is the Python controller, bit for bit.
+"""The laws inside the engines' compiled loops are the Python controllers, bit for bit.
 
 ``controllers/lqg_kernel.py`` repeats ``LQGController.step`` (steady estimator, ZOH or FOH
-hold, u_d = −K x̂, Equation 20) for the engines' compiled loops; ``ControlPort.compiled_law``
-offers it only where the port adds nothing (no noise, no delay, a voltage device). The
-investigation's true-state bounds (``TrueStateLQG``) run the same law on the engine's state.
+hold, u_d = −K x̂, Equation 20) and ``controllers/velocity_kernel.py`` ``VelocityLaw.step``
+(skyhook, groundhook, hybrid) for the engines' compiled loops; ``ControlPort.compiled_law``
+offers them only where the port adds nothing (no noise, no delay, a voltage device). The
+investigation's true-state bounds (``TrueStateLQG``) run the LQG law on the engine's state.
 """
 
 from __future__ import annotations
@@ -13,9 +14,11 @@ import pytest
 
 from controllers.comfort_lqg import ComfortLQGController
 from controllers.lqg import LQGController
+from controllers.lqg_kernel import N_FIELDS as LQG_FIELDS
 from controllers.lqg_kernel import lqg_step
 from controllers.registry import make_controller
 from controllers.true_state_lqr import TrueStateLQG
+from controllers.velocity_kernel import N_FIELDS as VELOCITY_FIELDS
 from railmr_mj.model.params import default_params
 from railmr_mj.sim import control_port
 from railmr_mj.sim.runspec import RunSpec
@@ -32,7 +35,8 @@ def _python_path(monkeypatch):
 
 
 @pytest.mark.parametrize("engine", ["analytic", "mujoco"])
-@pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort"])  # ZOH and FOH holds
+@pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort",  # ZOH and FOH holds
+                                  "skyhook", "skyhook-continuous", "groundhook", "hybrid"])  # velocity laws
 def test_compiled_law_equals_python_controller(engine, mode, monkeypatch):
     sc = RunSpec(mode=mode, track="fra6", duration=1.0, seed=3, engine=engine).scenario()
     assert control_port.ControlPort(sc, sc.make_device(), 1).compiled_law() is not None
@@ -48,11 +52,25 @@ def test_compiled_law_equals_python_controller(engine, mode, monkeypatch):
     ("semiactive", {"sensor_noise": 0.05}),   # noise is drawn in the port, from numpy's generator
     ("semiactive", {"control_delay": 2e-3}),  # the delay line is the port's
     ("clipped-optimal", {}),                  # its own step
-    ("skyhook", {}),                          # not an LQG law
+    ("modal-skyhook", {}),                    # a least-squares split: not a compiled law's form
 ])
 def test_compiled_law_only_where_exact(mode, kw):
     sc = RunSpec(mode=mode, track="fra6", duration=0.1, seed=3, **kw).scenario()
     assert control_port.ControlPort(sc, sc.make_device(), 1).compiled_law() is None
+
+
+def test_velocity_law_with_its_own_desired_has_no_compiled_law():
+    """A subclass that changes ``desired`` or ``terms`` alone would be compiled wrongly."""
+    class Doubled(type(make_controller("skyhook", P))):
+        def desired(self, qd):
+            return 2.0 * super().desired(qd)
+
+    class Halved(type(make_controller("skyhook", P))):
+        def terms(self):
+            return -0.5 * self.gains.c_sky, None  # not what the inherited desired does
+
+    assert Doubled(P).compiled_law() is None and Halved(P).compiled_law() is None
+    assert make_controller("skyhook", P).compiled_law() is not None
 
 
 def test_oracle_controller_has_no_compiled_law():
@@ -70,11 +88,8 @@ def test_non_finite_input_is_refused():
     assert not ok and np.all(v == 0.0)
 
 
-@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
-@pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort"])
-def test_controller_reads_as_after_python_steps(engine, mode, monkeypatch):
-    """After a compiled run the controller's estimate and desired force are the Python path's,
-    and it steps on from there identically."""
+def _controllers_after_run(mode: str, engine: str, monkeypatch) -> list:
+    """The controllers of a 0.5 s run with the compiled law, then with the Python path."""
     ctls = []
     for compiled in (True, False):
         sc = RunSpec(mode=mode, track="fra6", duration=0.5, seed=3, engine=engine).scenario()
@@ -82,7 +97,15 @@ def test_controller_reads_as_after_python_steps(engine, mode, monkeypatch):
             _python_path(monkeypatch)
         simulate(sc, engine=engine)
         ctls.append(sc.controller)
-    a, b = ctls
+    return ctls
+
+
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+@pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort"])
+def test_controller_reads_as_after_python_steps(engine, mode, monkeypatch):
+    """After a compiled run the controller's estimate and desired force are the Python path's,
+    and it steps on from there identically."""
+    a, b = _controllers_after_run(mode, engine, monkeypatch)
     assert a.desired_force is not None and np.any(a.estimate)  # the run's own controller, stepped
     assert np.array_equal(a.estimate, b.estimate) and np.array_equal(a.desired_force, b.desired_force)
     y, u = np.full(9, 0.1), np.full(4, 50.0)
@@ -117,3 +140,21 @@ def test_true_state_bound_compiled_equals_python(engine, cls, monkeypatch):
     assert np.array_equal(a.desired_force, b.desired_force)
     # The bound's force is not the estimate's: the true state was used, not x̂.
     assert not np.allclose(a.desired_force, -(a.inner.K @ a.inner.estimate))
+
+
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+@pytest.mark.parametrize("mode", ["skyhook-continuous", "hybrid"])
+def test_velocity_law_reads_as_after_python_steps(engine, mode, monkeypatch):
+    """After a compiled run a velocity law's integrator and desired force are the Python path's,
+    and it steps on from there identically."""
+    a, b = _controllers_after_run(mode, engine, monkeypatch)
+    assert np.any(a.desired_force) and np.array_equal(a.desired_force, b.desired_force)
+    y, u = np.full(9, 0.1), np.full(4, 50.0)
+    assert np.array_equal(a.step(0.5, y, u), b.step(0.5, y, u)) and np.array_equal(a.desired_force, b.desired_force)
+
+
+def test_law_kernels_are_told_apart_by_length():
+    """``law_kernel.law_step`` picks the implementation from the kernel tuple's length."""
+    lqg = make_controller("semiactive", P).compiled_law().as_kernel()
+    velocity = make_controller("hybrid", P).compiled_law().as_kernel()
+    assert (len(lqg), len(velocity)) == (LQG_FIELDS, VELOCITY_FIELDS) and LQG_FIELDS != VELOCITY_FIELDS

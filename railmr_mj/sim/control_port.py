@@ -17,6 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from controllers.lqg_kernel import CompiledLQG
+from controllers.velocity_kernel import CompiledVelocityLaw
 from railmr_mj.sim.devices import KERNEL_PYTHON, Device, DeviceError
 from railmr_mj.sim.scenario import Scenario
 
@@ -75,8 +76,8 @@ class ControlPort:
             self.voltage_command[k:end] = self.v
         return self.command
 
-    def compiled_law(self) -> CompiledLQG | None:
-        """The controller's law for a compiled loop (``controllers/lqg_kernel.py``), when this
+    def compiled_law(self) -> CompiledLQG | CompiledVelocityLaw | None:
+        """The controller's law for a compiled loop (``controllers/law_kernel.py``), when this
         port would add nothing to it: no sensor noise, no delay, no true state, voltages to a
         compiled device. None otherwise (the controller is then called from Python). A
         controller that reads the true state offers a law that reads it too."""

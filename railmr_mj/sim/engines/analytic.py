@@ -4,7 +4,8 @@ The linear plant is advanced exactly over each step for a held damper force (zer
 and a track input that varies linearly inside the step (first-order hold), by one matrix
 exponential computed once per run. The step loop is compiled with numba; the controller, a
 Python object, is called between compiled segments at its own rate, or, for an LQG law that
-offers it (``controllers/lqg_kernel.py``), runs inside the compiled loop.
+offers it (``controllers/law_kernel.py``: the LQG and velocity-feedback laws), runs inside the
+compiled loop.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from controllers.lqg_kernel import input_error, lqg_step
+from controllers.law_kernel import law_step
+from controllers.lqg_kernel import input_error
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space, static_equilibrium
 from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.sim.control_port import ControlPort, progress_bar
@@ -74,20 +76,20 @@ def controlled_segment(k0, k1, every, X, U, Uf, W, disc, S, dev, limits, out, la
 
     ``disc`` = (Φ, Γu, Γw0, Γw1); ``dev`` = (kernel, state, params, dt, sub-steps, rest force,
     vmax); ``limits`` = (q, q̇); ``out`` = (Co, D, H): y = Co x + D u + H w; ``law`` and
-    ``est`` = (x̂, s, started, fd, v) as ``controllers.lqg_kernel.lqg_step`` takes them; ``rec`` =
+    ``est`` = (e0, e1, e2, fd, v) as ``controllers.law_kernel.law_step`` takes them; ``rec`` =
     (voltage command, desired force) records. Returns (first bad step or −1, first step whose control
     input was not finite or −1); the command the device holds is ``est[4]``.
     """
     Phi, Gu, Gw0, Gw1 = disc
     kind, st, pk, dt, nsub, f_rest, vmax = dev
     Co, D, H = out
-    xhat, s, started, fd, v = est
+    e0, e1, e2, fd, v = est
     vc, fdes = rec
     T = X.shape[0] - 1
     for a in range(k0, k1, every):
         b = min(a + every, k1)
         y = Co @ X[a] + D @ U[a] + H @ W[a]
-        if not lqg_step(law, xhat, s, started, U[a], y, X[a], fd, v):
+        if not law_step(law, e0, e1, e2, U[a], y, X[a], fd, v):
             return -1, a
         for i in range(4):
             v[i] = min(max(v[i], 0.0), vmax)  # the amplifier saturates (ControlPort.update)

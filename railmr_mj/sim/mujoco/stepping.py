@@ -5,7 +5,7 @@ t_k and runs MuJoCo's position and velocity stages (the damper tendons' lengths 
 t_k); :func:`end` writes the damper forces u_k, records the state, runs the acceleration stage
 (the sensors at t_k) and integrates to t_{k+1}. :func:`steps` runs whole steps with a compiled
 device in between, and :func:`steps_with_law` also the controller's compiled law
-(``controllers/lqg_kernel.py``) after each control step; a Python device or the first step (the
+(``controllers/law_kernel.py``) after each control step; a Python device or the first step (the
 device starts at rest there) goes through the halves from Python. MuJoCo is called at the addresses ``fns`` of
 ``native.native_functions()``; ``m`` and ``d`` are ``MjModel._address`` and ``MjData._address``.
 
@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers.lqg_kernel import lqg_step
+from controllers.law_kernel import law_step
 from railmr_mj.sim.devices import kernel_advance, kernel_force
 from railmr_mj.sim.mujoco import native
 
@@ -104,7 +104,7 @@ def steps(k0, k1, n_steps, forced, integrator, fns, m, d, io, idx, rec, devc, cm
 def control(k, n_steps, every, rec, law, est, ctl):  # pragma: no cover (compiled)
     """After step k, a control step (k a multiple of ``every``, not the last step): the
     compiled law on the sensors at t_k, its voltages saturated and recorded; they act from
-    step k + 1. ``law`` and ``est`` as ``controllers.lqg_kernel.lqg_step`` takes them; ``ctl``
+    step k + 1. ``law`` and ``est`` as ``controllers.law_kernel.law_step`` takes them; ``ctl``
     = (acceleration sensor indices, their signs, voltage-command and desired-force records,
     the amplifier's vmax (V)). Returns False when the law's input was not finite."""
     if k >= n_steps or k % every != 0:
@@ -115,7 +115,7 @@ def control(k, n_steps, every, rec, law, est, ctl):  # pragma: no cover (compile
     y = np.empty(acc_i.size)
     for i in range(acc_i.size):
         y[i] = acc_sign[i] * sens[k, acc_i[i]]
-    if not lqg_step(law, est[0], est[1], est[2], U[k], y, rec[3][k], fd, v):
+    if not law_step(law, est[0], est[1], est[2], U[k], y, rec[3][k], fd, v):
         return False
     for i in range(v.size):
         v[i] = min(max(v[i], 0.0), vmax)  # the amplifier saturates (ControlPort.update)
