@@ -11,7 +11,14 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Controller"]
+__all__ = ["Controller", "runs_methods_of"]
+
+
+def runs_methods_of(obj: object, cls: type, names: tuple[str, ...]) -> bool:
+    """True when each method ``names`` of ``obj`` is ``cls``'s own: neither overridden by a
+    subclass nor set on the instance. A compiled law repeats those methods' operations, so it
+    may stand in for the controller only then."""
+    return all(getattr(getattr(obj, n, None), "__func__", None) is vars(cls).get(n) for n in names)
 
 
 @runtime_checkable

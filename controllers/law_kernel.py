@@ -4,9 +4,9 @@
 the law's kernel tuple and its state (e0, e1, e2, fd, v) (``start_state`` of the law): the
 LQG laws (``controllers/lqg_kernel.py``) or the velocity-feedback laws
 (``controllers/velocity_kernel.py``). numba picks the implementation from the tuple's length at
-compile time, so each law family compiles into its own loop, with no branch at run time.
-Returns False when the law refuses its input (a non-finite force or estimate); v is then not
-written.
+compile time, so each law family compiles into its own loop (no dispatch at run time). Returns
+False when the law refuses its input (the LQG law: a non-finite measured force or desired
+force); v is then not written.
 """
 
 from __future__ import annotations

@@ -48,6 +48,7 @@ import scipy.linalg
 from railmr_mj.model.analytic import StateSpace, build_matrices, state_space
 from railmr_mj.model.params import Params
 
+from .base import runs_methods_of
 from .damper_controller import signum_voltage
 from .lqg_kernel import FOH, ZOH, CompiledLQG
 
@@ -557,8 +558,8 @@ class LQGController:
         (the caller's promise that the hook returns the state the engine hands the control
         port: the law then reads that)."""
         est = self._est
-        own_step = getattr(self.step, "__func__", None) is LQGController.step  # not overridden or patched
-        if (not own_step or (self.oracle_state is not None) != true_state
+        if (not runs_methods_of(self, LQGController, ("step", "reset"))
+                or (self.oracle_state is not None) != true_state
                 or not isinstance(est, SteadyStateEstimator)):
             return None
         c = np.ascontiguousarray

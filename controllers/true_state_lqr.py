@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.base import runs_methods_of
 from controllers.comfort_lqg import comfort_gain
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import Params
@@ -97,9 +98,12 @@ class TrueStateLQG:
 
     def compiled_law(self):
         """The wrapped law on the true state for the engines' compiled loops, or None
-        (``LQGController.compiled_law``)."""
+        (``LQGController.compiled_law``; also None when this wrapper's own methods were changed
+        or the wrapped law's oracle is no longer this wrapper's state)."""
         offer = getattr(self.inner, "compiled_law", None)
-        return None if offer is None else offer(true_state=True)
+        exact = (runs_methods_of(self, TrueStateLQG, ("observe_state", "_state", "step", "reset"))
+                 and self.inner.oracle_state == self._state)
+        return offer(true_state=True) if offer is not None and exact else None
 
     def load_compiled_state(self, xhat: np.ndarray, s: np.ndarray, started: bool, fd: np.ndarray,
                             x: np.ndarray) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 
 from railmr_mj.model.params import Params
 
+from .base import runs_methods_of
 from .velocity_estimate import BandLimitedIntegrator, DamperKinematics
 from .velocity_kernel import CompiledVelocityLaw
 
@@ -73,14 +74,15 @@ class VelocityLaw:
 
     def compiled_law(self) -> CompiledVelocityLaw | None:
         """This law for the engines' compiled loops (``controllers/velocity_kernel.py``), or None
-        where it is not exactly that: ``terms`` not given by the class that defines ``desired``,
-        or a ``step`` or ``voltages`` of its own."""
-        def owner(name: str) -> type:
-            return next(c for c in type(self).__mro__ if name in vars(c))
-
-        own = all(getattr(getattr(self, n), "__func__", None) is getattr(VelocityLaw, n) for n in ("step", "voltages"))
-        terms = self.terms() if owner("terms") is owner("desired") else None
-        if terms is None or not own or type(self._vel) is not BandLimitedIntegrator:
+        where it is not exactly that: ``terms`` not given by the class that defines ``desired``
+        (or either set on the instance), a ``step``, ``voltages`` or ``reset`` of its own, or
+        other kinematics or integrator classes."""
+        owner = next(c for c in type(self).__mro__ if "desired" in vars(c))
+        exact = (runs_methods_of(self, owner, ("desired", "terms"))
+                 and runs_methods_of(self, VelocityLaw, ("step", "voltages", "reset"))
+                 and type(self._vel) is BandLimitedIntegrator and type(self.kin) is DamperKinematics)
+        terms = self.terms() if exact else None
+        if terms is None:
             return None
         a_car, a_truck = terms
         return CompiledVelocityLaw(

@@ -11,11 +11,13 @@ So the cache lives in a folder named by a hash of every source file of ``railmr_
 ``controllers`` that imports numba (``kernel_sources``): any change to a kernel, or to a kernel
 it calls, starts a fresh folder. The rule that makes this complete: a kernel reads no
 module-level constant of a file without numba (pass it as an argument or define it in a kernel
-file); ``tests/test_numba_cache.py`` checks it. The folder is
-``$XDG_CACHE_HOME/railmr/numba/<hash>`` (``~/.cache`` without XDG_CACHE_HOME), or
-``$NUMBA_CACHE_DIR/railmr-<hash>`` when the user set NUMBA_CACHE_DIR; where neither can be
-written, a folder under the system's temporary directory. It is set through NUMBA_CACHE_DIR (so
-worker processes inherit it) before any railmr kernel is defined; old folders are not removed.
+file); ``tests/test_numba_cache.py`` checks it. The folder is ``<base>/railmr-<hash>``, the base the
+first that can be used of: the user's NUMBA_CACHE_DIR, ``$XDG_CACHE_HOME/railmr/numba`` (or
+``~/.cache/railmr/numba``), a folder of this user's own (mode 0700) under the temporary
+directory. configure() sets NUMBA_CACHE_DIR to the folder before any railmr kernel is defined,
+and RAILMR_NUMBA_CACHE_BASE to the base, so that worker processes find the same folder. Setting
+NUMBA_CACHE_DIR moves the cache of any other numba code in the process (and its children) into
+that folder too; old folders are not removed.
 """
 
 from __future__ import annotations
@@ -27,11 +29,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["PACKAGES", "kernel_sources", "source_hash", "cache_dir", "configure"]
+__all__ = ["PACKAGES", "BASE_VARIABLE", "kernel_sources", "source_hash", "cache_base", "configure"]
 
 PACKAGES = ("railmr_mj", "controllers")
 _USES_NUMBA = re.compile(rb"^\s*(from numba\b|import numba\b)", re.MULTILINE)
 _PREFIX = "railmr-"
+BASE_VARIABLE = "RAILMR_NUMBA_CACHE_BASE"  # the base folder chosen, for child processes
 
 
 def _package_roots() -> list[Path]:
@@ -55,36 +58,58 @@ def source_hash(roots: list[Path] | None = None) -> str:
     return h.hexdigest()[:16]
 
 
-def _writable(folder: Path) -> bool:
+def _home_cache() -> Path | None:
+    """``$XDG_CACHE_HOME`` or ``~/.cache``, or None where there is no home to be found."""
+    if os.environ.get("XDG_CACHE_HOME"):
+        return Path(os.environ["XDG_CACHE_HOME"])
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        return os.access(folder, os.W_OK)
+        return Path.home() / ".cache"
+    except (RuntimeError, KeyError):  # no HOME and no passwd entry (containers with any uid)
+        return None
+
+
+def _private_temp() -> Path:
+    """A folder of this user's own under the system's temporary directory."""
+    uid = getattr(os, "getuid", lambda: None)()
+    return Path(tempfile.gettempdir()) / (f"railmr-numba-{uid}" if uid is not None else "railmr-numba")
+
+
+def _usable(base: Path, private: bool) -> bool:
+    """``base`` exists or was made, and is writable; a ``private`` one (in a folder anyone can
+    write to) must also be this user's and closed to others: numba's cache index is a pickle."""
+    try:
+        base.mkdir(mode=0o700, parents=True, exist_ok=True)
+        st = base.stat()
     except OSError:
         return False
+    if private and hasattr(os, "getuid") and (st.st_uid != os.getuid() or st.st_mode & 0o077):
+        return False
+    return os.access(base, os.W_OK)
 
 
-def cache_dir(digest: str | None = None) -> Path:
-    """The cache folder of these kernel sources (module docstring), created."""
-    digest = digest or source_hash()
-    user = os.environ.get("NUMBA_CACHE_DIR", "")
-    if user and Path(user).name.startswith(_PREFIX):  # set by configure() in a parent process
-        user = str(Path(user).parent)
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "railmr" / "numba"
-    for folder in ([Path(user) / f"{_PREFIX}{digest}"] if user else []) + [base / f"{_PREFIX}{digest}"]:
-        if _writable(folder):
-            return folder
-    return Path(tempfile.mkdtemp(prefix=f"{_PREFIX}numba-{digest}-"))
+def cache_base() -> Path:
+    """The folder that holds railmr's cache folders (module docstring): the one a parent
+    process chose (``RAILMR_NUMBA_CACHE_BASE``), else the user's NUMBA_CACHE_DIR, the home
+    cache, or a private folder under the temporary directory, the first that can be used."""
+    if os.environ.get(BASE_VARIABLE):
+        return Path(os.environ[BASE_VARIABLE])
+    home = _home_cache()
+    candidates = ([(Path(os.environ["NUMBA_CACHE_DIR"]), False)] if os.environ.get("NUMBA_CACHE_DIR") else []) + \
+        ([(home / "railmr" / "numba", False)] if home is not None else []) + [(_private_temp(), True)]
+    for base, private in candidates:
+        if _usable(base, private):
+            return base
+    return Path(tempfile.mkdtemp(prefix="railmr-numba-"))  # private by construction (mode 0700)
 
 
 def configure() -> Path:
-    """Point numba's cache at :func:`cache_dir` (idempotent); returns the folder."""
-    current = os.environ.get("NUMBA_CACHE_DIR", "")
-    digest = source_hash()
-    if current and Path(current).name == f"{_PREFIX}{digest}":
-        folder = Path(current)
-    else:
-        folder = cache_dir(digest)
-        os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    """Point numba's cache at ``cache_base()/railmr-<hash>`` (idempotent; a child process
+    inherits the base and finds the same folder); returns the folder."""
+    base = cache_base()
+    folder = base / f"{_PREFIX}{source_hash()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    os.environ[BASE_VARIABLE] = str(base)
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)
     config = sys.modules.get("numba.core.config")
     if config is not None:  # numba already imported: its config has read the environment
         config.CACHE_DIR = str(folder)

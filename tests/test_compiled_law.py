@@ -73,6 +73,25 @@ def test_velocity_law_with_its_own_desired_has_no_compiled_law():
     assert make_controller("skyhook", P).compiled_law() is not None
 
 
+def test_changed_instances_and_parts_have_no_compiled_law():
+    """What the class checks cannot see: a method set on the instance, other kinematics, and a
+    true-state wrapper whose state reading was changed."""
+    patched = make_controller("skyhook", P)
+    patched.desired = lambda qd: 2.0 * type(patched).desired(patched, qd)
+    other_kin = make_controller("groundhook", P)
+    other_kin.kin = type("Kinematics", (type(other_kin.kin),), {})(P)
+
+    class Shifted(TrueStateLQG):
+        def observe_state(self, t, x):
+            super().observe_state(t, np.asarray(x) + 1e-3)
+
+    rewired = TrueStateLQG(LQGController(P))
+    rewired.inner.oracle_state = lambda t: np.zeros(18)
+    for ctl in (patched, other_kin, Shifted(LQGController(P)), rewired):
+        assert ctl.compiled_law() is None, type(ctl).__name__
+    assert TrueStateLQG(LQGController(P)).compiled_law() is not None
+
+
 def test_oracle_controller_has_no_compiled_law():
     ctl = make_controller("semiactive", P)
     ctl.oracle_state = lambda t: np.zeros(18)

@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import ast
 import importlib
+import os
+import subprocess
+import sys
+import tempfile
 import types
 from pathlib import Path
 
@@ -42,19 +46,52 @@ def test_hash_follows_kernel_files_only(tmp_path):
 
 
 def test_kernels_cache_in_the_hashed_folder():
-    folder = numba_cache.cache_dir()
-    assert folder.name == f"railmr-{numba_cache.source_hash()}"
-    assert numba.config.CACHE_DIR == str(folder)
+    folder = Path(os.environ["NUMBA_CACHE_DIR"])
+    assert folder.name == f"railmr-{numba_cache.source_hash()}" and folder.is_dir()
+    assert numba.config.CACHE_DIR == str(folder) and numba_cache.configure() == folder  # idempotent
     from railmr_mj.model.mr_damper import spencer_force
     assert Path(spencer_force._cache._cache_path).is_relative_to(folder)
 
 
-def test_configure_is_idempotent_and_respects_the_users_folder(tmp_path, monkeypatch):
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
-    first = numba_cache.configure()
-    assert first.parent == tmp_path and numba.config.CACHE_DIR == str(first)
-    assert numba_cache.configure() == first  # a child process inheriting the variable
+_PARENT_AND_CHILD = (
+    "import os, subprocess, sys; import railmr_mj; print(os.environ['NUMBA_CACHE_DIR'], flush=True); "
+    "subprocess.run([sys.executable, '-c', 'import os, railmr_mj; print(os.environ[\"NUMBA_CACHE_DIR\"])'])")
+
+
+def _folders(**env: str) -> list[Path]:
+    """The cache folder of a fresh process and of its child, with ``env`` (nothing inherited
+    from this test process's own choice)."""
+    base = {k: v for k, v in os.environ.items()
+            if k not in (numba_cache.BASE_VARIABLE, "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    out = subprocess.run([sys.executable, "-c", _PARENT_AND_CHILD], env={**base, **env}, cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout.split()
+    return [Path(p) for p in out]
+
+
+def test_a_users_folder_holds_the_cache_in_parent_and_child(tmp_path):
+    user = tmp_path / "railmr-cache"  # a name like railmr's own must not confuse it
+    parent, child = _folders(NUMBA_CACHE_DIR=str(user))
+    assert parent == child == user / f"railmr-{numba_cache.source_hash()}"
+
+
+def test_without_a_usable_home_the_cache_is_private_and_shared_with_children(tmp_path):
+    home = tmp_path / "home"
+    home.write_text("")  # a file: no cache folder can be made below it
+    parent, child = _folders(HOME=str(home))
+    assert parent == child and parent.parent.parent == Path(tempfile.gettempdir())
+    st = parent.parent.stat()
+    assert st.st_uid == os.getuid() and not st.st_mode & 0o077
+
+
+def test_no_home_at_all_is_not_an_error(monkeypatch):
+    for var in (numba_cache.BASE_VARIABLE, "NUMBA_CACHE_DIR", "XDG_CACHE_HOME", "HOME"):
+        monkeypatch.delenv(var, raising=False)
+
+    def no_home():
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.setattr(Path, "home", staticmethod(no_home))
+    assert numba_cache.cache_base().parent == Path(tempfile.gettempdir())
 
 
 def _module_constants(path: Path, hashed: set[str]) -> set[str]:

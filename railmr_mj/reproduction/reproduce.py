@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import shutil
 import sys
 import time
 from functools import partial
@@ -117,6 +118,7 @@ ESTIMATORS = {"semiactive": "paper Kalman filter (Rf = I, H w ignored)",
               "semiactive_kf": "correlated-noise Kalman filter"}  # rows whose estimator is replayed
 VISCOUS_CSZ = (5e3, 1e4, 2e4, 3e4, 4e4, 6e4, 8e4, 1.2e5, 2e5)  # N·s/m, the viscous-damper sweep
 INVESTIGATION_ENGINE = "analytic"  # the true-state diagnostics need its exact discretisation
+FIGURES_PARTIAL = "figures.partial"  # folder of the figures while the reproduction runs
 
 
 class _Log:
@@ -243,10 +245,15 @@ class _Queued:
 _FREE_LAWS = ((ACTUATOR, "ideal-force", 0, math.inf), (IDEAL_SEMIACTIVE, "ideal-semiactive", 0, math.inf))
 
 
+def _device_run(s: Settings) -> Callable[..., dict]:
+    """``inv.device_run`` with this reproduction's RMS start, for ``RunPool.call``."""
+    return partial(inv.device_run, t_start=s.t_start)
+
+
 def _queue_diagnostics(params: Params, s: Settings, cal: Calibration, pool: RunPool) -> _Queued:
     gains = _gains(params)
     prof = _sweep_track(params, s, cal.level)
-    run = partial(inv.device_run, t_start=s.t_start)
+    run = _device_run(s)
     return _Queued(
         gains=gains,
         eq=pool.call(partial(inv.equivalent_damping, dt=2e-4, cycles=2), params, np.geomspace(3e-4, 0.5, 14)),
@@ -382,7 +389,7 @@ def _ideal_devices(params: Params, prof, s: Settings, sweep: LevelSweep, gains: 
     workers (``queued``: the runs of ``_FREE_LAWS``, already there); returned by the call."""
     bands = ((BAND_0_ON, "ideal-semiactive", 0.0, c_eff.passive_on),
              (BAND_OFF_ON, "ideal-semiactive", c_eff.passive_off, c_eff.passive_on))
-    run = partial(inv.device_run, t_start=s.t_start)
+    run = _device_run(s)
     pending = {**queued, **{(g, label): pool.call(run, params, prof, s.sweep_duration, K, device, lo, hi)
                             for g, K in gains.items() for label, device, lo, hi in bands}}
     order = [(g, law[0]) for g in gains for law in _FREE_LAWS + bands]
@@ -426,7 +433,7 @@ def _damper_side(name: str, params: Params, table: RandomTable, s: Settings, pro
     """One damper set's rows, band c_Off … c_On and its ideal-semiactive bound (first seed); the
     bound runs on the workers, the side is returned by the call."""
     c_eff = _effective_damping(table.results, s.t_start)
-    band = pool.call(partial(inv.device_run, t_start=s.t_start), params, prof, s.duration, K,
+    band = pool.call(_device_run(s), params, prof, s.duration, K,
                      "ideal-semiactive", c_eff.passive_off, c_eff.passive_on)
     return lambda: DamperSide(damper=name, rms=table.rms, metrics=table.metrics,
                               seed1={k: v[0].rms for k, v in table.per_seed.items()},
@@ -452,7 +459,7 @@ def _damper_comparison(params: Params, s: Settings, cal: Calibration, rnd: Rando
     prof = random_track_for_run(s.spectrum, s.duration, params.vehicle, seed=s.seeds[0], level=cal.level)
     sides = (_damper_side(DEFAULT_DAMPER, paper, rnd_paper, s, prof, K, pool),
              _damper_side(s.damper, params, rnd, s, prof, K, pool))
-    free = pool.call(partial(inv.device_run, t_start=s.t_start), params, prof, s.duration, K, "ideal-semiactive")
+    free = pool.call(_device_run(s), params, prof, s.duration, K, "ideal-semiactive")
     csz = _best_viscous_csz(params, s, cal, invest)
     viscous = params.replace("vehicle", csz=csz)  # the same tracks: they do not depend on csz
     per_seed = [mt.rms_table(res, s.t_start) for res in pool.map(
@@ -604,6 +611,17 @@ def _investigation_figures(d: Path, invest: Investigation, per: PeriodicResult, 
     ]
 
 
+def _move_figures(out: Path, files: list[Path]) -> list[str]:
+    """The finished figures from the staging folder into ``out/figures`` (replacing the last
+    run's), as paths relative to ``out``; a run that fails before this leaves the old figures
+    beside the old tables."""
+    final = out / "figures"
+    if files:
+        shutil.rmtree(final, ignore_errors=True)
+        (out / FIGURES_PARTIAL).rename(final)
+    return [str((final / Path(f).name).relative_to(out)) for f in files]
+
+
 def _rate_marks(invest: Investigation, per: PeriodicResult) -> dict[str, float]:
     """Passive On deflection-rate amplitudes (√2·RMS, m/s) marked on the damper-range figure."""
     on, lv = invest.level_sweep.rows["passive_on"], invest.level_sweep.levels
@@ -693,7 +711,8 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     log(f"engine {engine}, {len(s.seeds)} seeds × {s.duration:g} s ({'quick' if quick else 'full'}), "
         f"damper {damper}")
 
-    d = out / "figures"
+    d = out / FIGURES_PARTIAL  # drawn as their data exists; moved to figures/ once all are there
+    shutil.rmtree(d, ignore_errors=True)  # what a failed run left
     figs: list[Path] = []
     with RunPool(workers) as pool:
         cal = _calibrate(params, s, log, pool)
@@ -712,7 +731,7 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
     if invest is not None and s.figures:
         ranges = _damper_ranges(params, s, invest)
         figs += _investigation_figures(d, invest, per, ranges, params.damper_controller.vmax)
-    figs = [str(Path(f).relative_to(out)) for f in figs]
+    figs = _move_figures(out, figs)
     log(f"{len(figs)} figures written")
 
     table3 = Table3(rnd.rms, PAPER_RMS, rnd.spread, rnd.metrics, mt.metric_units())

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Generic, Iterator, Sequence, TypeVar
 
@@ -83,17 +84,31 @@ def run_job(job: RunJob) -> Result:
 
 
 class Deferred(Generic[T]):
-    """A call of the one-process pool, made on the first ``result()`` (the Future's method)."""
+    """A call of the one-process pool, made on the first ``result()`` (the Future's method:
+    later calls give the same value, or raise the same error)."""
 
     def __init__(self, fn: Callable[..., T], args: tuple) -> None:
         self._call: tuple | None = (fn, args)
         self._value: T | None = None
+        self._error: BaseException | None = None
 
     def result(self) -> T:
         if self._call is not None:
             fn, args = self._call
-            self._value, self._call = fn(*args), None
+            self._call = None
+            try:
+                self._value = fn(*args)
+            except Exception as e:
+                self._error = e
+        if self._error is not None:
+            raise self._error
         return self._value
+
+
+def _in_order(futures: deque) -> Iterator:
+    """The futures' results in order, each future dropped once read (its Result with it)."""
+    while futures:
+        yield futures.popleft().result()
 
 
 class RunPool:
@@ -132,12 +147,12 @@ class RunPool:
         return Deferred(fn, args) if self._pool is None else self._pool.submit(fn, *args)
 
     def map(self, jobs: Sequence[RunJob]) -> Iterator[Result]:
-        """Results in the order of ``jobs``, each as soon as it is there (every job is started
-        by this call)."""
+        """Results in the order of ``jobs``, each as soon as it is there. With workers every job
+        is queued by this call and each result is let go once read; in one process each job runs
+        when its result is read."""
         if self._pool is None or (len(jobs) < 2 and not any(j in self._queued for j in jobs)):
             return (run_job(j) for j in jobs)
-        futures = [self._take(j) for j in jobs]
-        return (f.result() for f in futures)
+        return _in_order(deque(self._take(j) for j in jobs))
 
     def _take(self, job: RunJob) -> cf.Future:
         queued = self._queued.get(job)

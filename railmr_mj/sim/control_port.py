@@ -78,9 +78,9 @@ class ControlPort:
 
     def compiled_law(self) -> CompiledLQG | CompiledVelocityLaw | None:
         """The controller's law for a compiled loop (``controllers/law_kernel.py``), when this
-        port would add nothing to it: no sensor noise, no delay, no true state, voltages to a
-        compiled device. None otherwise (the controller is then called from Python). A
-        controller that reads the true state offers a law that reads it too."""
+        port would add nothing to it: no sensor noise, no delay, voltages to a compiled device.
+        None otherwise (the controller is then called from Python). A controller that reads the
+        true state offers a law that reads the engine's state itself."""
         offer = getattr(self.controller, "compiled_law", None)
         if (offer is None or self._noise > 0 or self._pending
                 or self._device.command != "voltage" or self._device.kernel == KERNEL_PYTHON):
