@@ -254,3 +254,27 @@ def test_kernels_callable_from_numba():
     y, z, u = np.zeros(4), np.zeros(4), np.zeros(4)
     f = loop(y, z, u, PK, np.array([0.0, 4.0, 8.0, 12.0]), 1e-3, 100)
     assert np.all(np.isfinite(f)) and np.all(np.diff(np.abs(f)) > 0)
+
+
+def test_replay_is_force_then_step_bit_for_bit():
+    """``SpencerDampers.replay`` (one compiled loop) gives the forces and end state of calling
+    ``force`` then ``step`` at every sample."""
+    t = np.arange(0.0, 0.5, 5e-4)
+    x = np.column_stack([0.01 * np.sin(4 * np.pi * t), 0.02 * np.sin(40 * t), 0.003 * np.cos(9 * t)])
+    xd = np.column_stack([0.04 * np.pi * np.cos(4 * np.pi * t), 0.8 * np.cos(40 * t), -0.027 * np.sin(9 * t)])
+    v = np.array([0.0, 6.0, 12.0])
+    a, b = SpencerDampers(P, n=3), SpencerDampers(P, n=3)
+    for d in (a, b):
+        d.reset(x=x[0], u=[0.0, 3.0, 12.0])
+    got = a.replay(x, xd, v, 5e-4)
+    want = np.empty_like(got)
+    for k in range(t.size):
+        want[k] = b.force(x[k], xd[k])
+        if k + 1 < t.size:
+            b.step(x[k], xd[k], x[k + 1], xd[k + 1], v, 5e-4)
+    assert np.array_equal(got, want) and np.array_equal(a.state, b.state)
+    assert np.ptp(got[:, 2]) > 100.0  # the dampers worked: a real comparison
+    with pytest.raises(ValueError, match="shape"):
+        a.replay(x[:, :2], xd, v, 5e-4)
+    with pytest.raises(ValueError, match="finite"):
+        a.replay(np.where(t[:, None] > 0.1, np.nan, x), xd, v, 5e-4)

@@ -176,6 +176,7 @@ def _calibrate(params: Params, s: Settings, log, pool: RunPool) -> Calibration:
 
 
 def _random_jobs(params: Params, s: Settings, level: float, engine: str) -> list[RunJob]:
+    """Table 3's runs: every seed, every row (seed-major)."""
     return [RunJob(params, e.name, RandomTrack(s.spectrum, s.duration, seed, level), s.duration,
                    engine, s.dt) for seed in s.seeds for e in reproduction_rows()]
 
@@ -211,6 +212,7 @@ def _random_table(params: Params, s: Settings, level: float, engine: str, log,
 
 
 def _periodic_jobs(params: Params, s: Settings, engine: str) -> list[RunJob]:
+    """The periodic (rail-joint) input's run of every row."""
     return [RunJob(params, e.name, PERIODIC, s.periodic_duration, engine, s.dt) for e in reproduction_rows()]
 
 
@@ -251,6 +253,7 @@ def _device_run(s: Settings) -> Callable[..., dict]:
 
 
 def _queue_diagnostics(params: Params, s: Settings, cal: Calibration, pool: RunPool) -> _Queued:
+    """Queue the diagnostics of :class:`_Queued` on the workers (right after calibration)."""
     gains = _gains(params)
     prof = _sweep_track(params, s, cal.level)
     run = _device_run(s)
@@ -334,6 +337,7 @@ def _sweep_keys() -> list[tuple[str, str]]:
 
 
 def _sweep_jobs(params: Params, s: Settings, level: float) -> list[RunJob]:
+    """The level sweep's runs: every multiple of the level, every key of ``_sweep_keys``."""
     return [RunJob(params, name, RandomTrack(s.spectrum, s.sweep_duration, s.seeds[0], m * level),
                    s.sweep_duration, INVESTIGATION_ENGINE, s.dt) for m in s.sweep_levels for _, name in _sweep_keys()]
 
@@ -481,6 +485,7 @@ def _damper_ranges(params: Params, s: Settings, invest: Investigation) -> dict[s
 
 
 def _estimated_rows() -> list:
+    """The rows whose controller has a state estimate (a registry factory)."""
     return [e for e in reproduction_rows() if e.factory is not None]
 
 
