@@ -137,7 +137,7 @@ def profile(engine: str, mode: str, duration: float) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0)
-    ap.add_argument("--modes", default="passive-on,semiactive,semiactive-comfort,skyhook,modal-skyhook")
+    ap.add_argument("--modes", default="passive-on,semiactive,semiactive-comfort,skyhook,lyapunov")
     ap.add_argument("--engines", default="analytic,mujoco")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)

@@ -11,7 +11,7 @@ import numpy as np
 
 from railmr_mj.model.params import Params
 
-from .velocity_law import VelocityLaw
+from .velocity_law import DesiredTerms, VelocityLaw
 
 __all__ = ["Groundhook", "make"]
 
@@ -23,8 +23,8 @@ class Groundhook(VelocityLaw):
     def desired(self, qd: np.ndarray) -> np.ndarray:
         return self.gains.c_ground * self.kin.truck_velocity(qd)
 
-    def terms(self) -> tuple[float | None, float | None]:
-        return None, self.gains.c_ground
+    def terms(self) -> DesiredTerms:
+        return DesiredTerms(a_truck=self.gains.c_ground)
 
 
 def make(params: Params, dt: float, wheelset_input: str) -> Groundhook:

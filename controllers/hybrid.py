@@ -10,7 +10,7 @@ import numpy as np
 
 from railmr_mj.model.params import Params
 
-from .velocity_law import VelocityLaw
+from .velocity_law import DesiredTerms, VelocityLaw
 
 __all__ = ["Hybrid", "make"]
 
@@ -24,9 +24,9 @@ class Hybrid(VelocityLaw):
         return (-g.hybrid_alpha * g.c_sky * self.kin.car_velocity(qd)
                 + (1.0 - g.hybrid_alpha) * g.c_ground * self.kin.truck_velocity(qd))
 
-    def terms(self) -> tuple[float | None, float | None]:
+    def terms(self) -> DesiredTerms:
         g = self.gains
-        return -g.hybrid_alpha * g.c_sky, (1.0 - g.hybrid_alpha) * g.c_ground
+        return DesiredTerms(-g.hybrid_alpha * g.c_sky, (1.0 - g.hybrid_alpha) * g.c_ground)
 
 
 def make(params: Params, dt: float, wheelset_input: str) -> Hybrid:

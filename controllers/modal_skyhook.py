@@ -13,7 +13,7 @@ import numpy as np
 from railmr_mj.model.params import Params
 
 from .velocity_estimate import CAR
-from .velocity_law import VelocityLaw
+from .velocity_law import DesiredTerms, VelocityLaw
 
 __all__ = ["ModalSkyhook", "make"]
 
@@ -29,6 +29,10 @@ class ModalSkyhook(VelocityLaw):
         g = self.gains
         modal = -np.array([g.c_bounce, g.c_pitch, g.c_roll]) * qd[CAR]
         return self.kin.modal_to_dampers(modal)
+
+    def terms(self) -> DesiredTerms:
+        g = self.gains
+        return DesiredTerms(modal_gain=-np.array([g.c_bounce, g.c_pitch, g.c_roll]))
 
 
 def make(params: Params, dt: float, wheelset_input: str) -> ModalSkyhook:

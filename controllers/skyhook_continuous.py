@@ -11,7 +11,7 @@ import numpy as np
 
 from railmr_mj.model.params import Params
 
-from .velocity_law import VelocityLaw
+from .velocity_law import DesiredTerms, VelocityLaw
 
 __all__ = ["ContinuousSkyhook", "make"]
 
@@ -25,8 +25,8 @@ class ContinuousSkyhook(VelocityLaw):
     def desired(self, qd: np.ndarray) -> np.ndarray:
         return -self.gains.c_sky * self.kin.car_velocity(qd)
 
-    def terms(self) -> tuple[float | None, float | None]:
-        return -self.gains.c_sky, None
+    def terms(self) -> DesiredTerms:
+        return DesiredTerms(a_car=-self.gains.c_sky)
 
 
 def make(params: Params, dt: float, wheelset_input: str) -> ContinuousSkyhook:

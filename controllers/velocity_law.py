@@ -22,9 +22,9 @@ from railmr_mj.model.params import Params
 
 from .base import runs_methods_of
 from .velocity_estimate import BandLimitedIntegrator, DamperKinematics
-from .velocity_kernel import CompiledVelocityLaw
+from .velocity_kernel import CompiledVelocityLaw, DesiredTerms
 
-__all__ = ["VelocityLaw"]
+__all__ = ["VelocityLaw", "DesiredTerms"]
 
 
 def _as_blas(a: np.ndarray) -> np.ndarray:
@@ -66,10 +66,9 @@ class VelocityLaw:
         """f_d (N, (4,)) from the estimated coordinate rates q̇ (9,)."""
         raise NotImplementedError
 
-    def terms(self) -> tuple[float | None, float | None]:
-        """(a_car, a_truck) (N·s/m) with ``desired`` = a_car·(car velocities) + a_truck·(truck
-        velocities), None for a term it does not have, in that order of operations; or None for
-        a law not of that form (it then has no compiled law)."""
+    def terms(self) -> DesiredTerms | None:
+        """What ``desired`` computes, in its order of operations (:class:`DesiredTerms`), or None
+        for a law of another form (it then has no compiled law)."""
         return None
 
     def compiled_law(self) -> CompiledVelocityLaw | None:
@@ -84,12 +83,15 @@ class VelocityLaw:
         terms = self.terms() if exact else None
         if terms is None:
             return None
-        a_car, a_truck = terms
+        a_car, a_truck, modal = terms
+        car_modal = _as_blas(self.kin.car_modal)
         return CompiledVelocityLaw(
             *(_as_blas(a) for a in (self._vel._ad, self._vel._bd, self.kin.car, self.kin.truck)),
             0.0 if a_car is None else a_car, 0.0 if a_truck is None else a_truck,
             a_car is not None, a_truck is not None, bool(self.continuous), float(self.gains.rate_floor),
-            self._vmax, float(self._c1a), float(self._c1b))
+            self._vmax, float(self._c1a), float(self._c1b), modal is not None,
+            np.zeros(3) if modal is None else np.ascontiguousarray(modal, dtype=float), car_modal,
+            np.finfo(float).eps * max(car_modal.shape))  # numpy's lstsq rcond=None
 
     def load_compiled_state(self, x: np.ndarray, unused: np.ndarray, started: bool, fd: np.ndarray) -> None:
         """Take the state a compiled run of :meth:`compiled_law` ended in (integrator state x

@@ -2,7 +2,7 @@
 
 ``controllers/lqg_kernel.py`` repeats ``LQGController.step`` (steady estimator, ZOH or FOH
 hold, u_d = −K x̂, Equation 20) and ``controllers/velocity_kernel.py`` ``VelocityLaw.step``
-(skyhook, groundhook, hybrid) for the engines' compiled loops; ``ControlPort.compiled_law``
+(skyhook, groundhook, hybrid, modal skyhook) for the engines' compiled loops; ``ControlPort.compiled_law``
 offers them only where the port adds nothing (no noise, no delay, a voltage device). The
 investigation's true-state bounds (``TrueStateLQG``) run the LQG law on the engine's state.
 """
@@ -19,6 +19,7 @@ from controllers.lqg_kernel import lqg_step
 from controllers.registry import make_controller
 from controllers.true_state_lqr import TrueStateLQG
 from controllers.velocity_kernel import N_FIELDS as VELOCITY_FIELDS
+from controllers.velocity_kernel import DesiredTerms
 from railmr_mj.model.params import default_params
 from railmr_mj.sim import control_port
 from railmr_mj.sim.runspec import RunSpec
@@ -36,7 +37,8 @@ def _python_path(monkeypatch):
 
 @pytest.mark.parametrize("engine", ["analytic", "mujoco"])
 @pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort",  # ZOH and FOH holds
-                                  "skyhook", "skyhook-continuous", "groundhook", "hybrid"])  # velocity laws
+                                  "skyhook", "skyhook-continuous", "groundhook", "hybrid",  # velocity laws
+                                  "modal-skyhook"])
 def test_compiled_law_equals_python_controller(engine, mode, monkeypatch):
     sc = RunSpec(mode=mode, track="fra6", duration=1.0, seed=3, engine=engine).scenario()
     assert control_port.ControlPort(sc, sc.make_device(), 1).compiled_law() is not None
@@ -52,7 +54,7 @@ def test_compiled_law_equals_python_controller(engine, mode, monkeypatch):
     ("semiactive", {"sensor_noise": 0.05}),   # noise is drawn in the port, from numpy's generator
     ("semiactive", {"control_delay": 2e-3}),  # the delay line is the port's
     ("clipped-optimal", {}),                  # its own step
-    ("modal-skyhook", {}),                    # a least-squares split: not a compiled law's form
+    ("lyapunov", {}),                         # not a compiled law's form
 ])
 def test_compiled_law_only_where_exact(mode, kw):
     sc = RunSpec(mode=mode, track="fra6", duration=0.1, seed=3, **kw).scenario()
@@ -67,7 +69,7 @@ def test_velocity_law_with_its_own_desired_has_no_compiled_law():
 
     class Halved(type(make_controller("skyhook", P))):
         def terms(self):
-            return -0.5 * self.gains.c_sky, None  # not what the inherited desired does
+            return DesiredTerms(a_car=-0.5 * self.gains.c_sky)  # not what the inherited desired does
 
     assert Doubled(P).compiled_law() is None and Halved(P).compiled_law() is None
     assert make_controller("skyhook", P).compiled_law() is not None
