@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 from hostile import ROOT, env
 
+from railmr_mj.apps import sweep as sweep_app
+
 DASK = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
 pytestmark = pytest.mark.skipif(DASK is None, reason="the dask command is not installed")
 
@@ -100,3 +102,26 @@ def test_the_scheduler_going_away_is_one_line(cluster, tmp_path):
     for path in out.glob("runs/*/summary.json"):
         assert json.loads(path.read_text())["status"] == "ok"  # finished runs kept, complete
     assert len((out / "results.csv").read_text().splitlines()) == 1 + 12
+
+
+class _Client:
+    """A stand-in Dask client whose status follows ``statuses`` (one per read)."""
+
+    def __init__(self, *statuses: str) -> None:
+        self._statuses = list(statuses)
+
+    @property
+    def status(self) -> str:
+        return self._statuses.pop(0) if len(self._statuses) > 1 else self._statuses[0]
+
+
+def test_a_closed_connection_is_the_scheduler_only_if_the_client_does_not_get_it_back(monkeypatch):
+    """The race of the scheduler test above: a result fails with a closed connection while the
+    client is still reconnecting. Only a client running again has its scheduler."""
+    monkeypatch.setattr(sweep_app, "RECONNECT_WAIT", 0.5)
+    closed = ConnectionResetError("Connection reset by peer")
+    assert not sweep_app._scheduler_lost(_Client("running"), closed)  # a worker's connection
+    assert not sweep_app._scheduler_lost(_Client("connecting", "connecting", "running"), closed)
+    assert sweep_app._scheduler_lost(_Client("connecting"), closed)  # never back: gone
+    assert sweep_app._scheduler_lost(_Client("closed"), closed)
+    assert sweep_app._scheduler_lost(_Client("running"), RuntimeError("scheduler-connection-lost"))

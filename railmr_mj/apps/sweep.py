@@ -340,6 +340,9 @@ def _run_pool(pending: list[Case], workers: int, on_done, on_lost) -> None:
     pool.shutdown(wait=True)
 
 
+RECONNECT_WAIT = 5.0  # s a Dask client may take to get its scheduler back before the sweep calls it gone
+
+
 def _run_dask(pending: list[Case], address: str, on_done, on_lost) -> None:
     # Imported here, not at the top: distributed costs ~1 s of start-up that every other
     # command (and every pool worker) would pay; it imports nothing of railmr.
@@ -378,11 +381,18 @@ def _run_dask(pending: list[Case], address: str, on_done, on_lost) -> None:
 
 
 def _scheduler_lost(client, exc: BaseException) -> bool:
-    """True if ``exc`` came from losing the scheduler (not one task or worker)."""
+    """True if ``exc`` came from losing the scheduler (not one task or worker).
+
+    A task's result can fail with a closed connection before the client has noticed that the
+    scheduler is gone; the client then tries to reconnect ("connecting"). Only a client that is
+    running again within :data:`RECONNECT_WAIT` still has its scheduler."""
     if "scheduler-connection-lost" in str(exc):
         return True
     time.sleep(0.5)  # the client notices a closed connection within this
-    return client.status not in ("running", "connecting")
+    end = time.monotonic() + RECONNECT_WAIT
+    while client.status == "connecting" and time.monotonic() < end:
+        time.sleep(0.1)
+    return client.status != "running"
 
 
 def _quiet_distributed() -> None:
