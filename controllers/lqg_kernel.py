@@ -2,8 +2,8 @@
 
 The same operations, in the same order, as :meth:`controllers.lqg.LQGController.step` with the
 ``"steady"`` estimator (either hold of :class:`controllers.lqg.SteadyStateEstimator`), then
-u_d = −K x̂ (or −K x with the true state x, for the investigation's bounds) and Equation 20, so the voltages are bit for bit those of the Python path
-(``tests/test_compiled_law.py``). An engine uses it when the controller offers it
+u_d = −K x̂ (or −K x with the true state x, for the investigation's bounds) and Equation 20, so
+the voltages are bit for bit those of the Python path (``tests/test_compiled_law.py``). An engine uses it when the controller offers it
 (``LQGController.compiled_law``) and the run has no sensor noise, no control delay and a
 voltage device (``ControlPort.compiled_law``); otherwise it calls the controller from Python.
 """

@@ -11,6 +11,7 @@ import numpy as np
 
 from controllers.base import runs_methods_of
 from controllers.comfort_lqg import comfort_gain
+from controllers.lqg_kernel import CompiledLQG
 from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space
 from railmr_mj.model.params import Params
 
@@ -96,7 +97,7 @@ class TrueStateLQG:
     def desired_force(self) -> np.ndarray | None:
         return self.inner.desired_force
 
-    def compiled_law(self):
+    def compiled_law(self) -> CompiledLQG | None:
         """The wrapped law on the true state for the engines' compiled loops, or None
         (``LQGController.compiled_law``; also None when this wrapper's own methods were changed
         or the wrapped law's oracle is no longer this wrapper's state)."""

@@ -11,8 +11,8 @@ So the cache lives in a folder named by a hash of every source file of ``railmr_
 ``controllers`` that imports numba (``kernel_sources``): any change to a kernel, or to a kernel
 it calls, starts a fresh folder. The rule that makes this complete: a kernel reads no
 module-level constant of a file without numba (pass it as an argument or define it in a kernel
-file); ``tests/test_numba_cache.py`` checks it. The folder is ``<base>/railmr-<hash>``, the base the
-first that can be used of: the user's NUMBA_CACHE_DIR, ``$XDG_CACHE_HOME/railmr/numba`` (or
+file); ``tests/test_numba_cache.py`` checks it. The folder is ``<base>/railmr-<hash>``, the base
+the first that can be used of: the user's NUMBA_CACHE_DIR, ``$XDG_CACHE_HOME/railmr/numba`` (or
 ``~/.cache/railmr/numba``), a folder of this user's own (mode 0700) under the temporary
 directory. configure() sets NUMBA_CACHE_DIR to the folder before any railmr kernel is defined,
 and RAILMR_NUMBA_CACHE_BASE to the base, so that worker processes find the same folder. Setting
@@ -93,9 +93,13 @@ def cache_base() -> Path:
     cache, or a private folder under the temporary directory, the first that can be used."""
     if os.environ.get(BASE_VARIABLE):
         return Path(os.environ[BASE_VARIABLE])
+    candidates = []  # (folder, private)
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        candidates.append((Path(os.environ["NUMBA_CACHE_DIR"]), False))
     home = _home_cache()
-    candidates = ([(Path(os.environ["NUMBA_CACHE_DIR"]), False)] if os.environ.get("NUMBA_CACHE_DIR") else []) + \
-        ([(home / "railmr" / "numba", False)] if home is not None else []) + [(_private_temp(), True)]
+    if home is not None:
+        candidates.append((home / "railmr" / "numba", False))
+    candidates.append((_private_temp(), True))
     for base, private in candidates:
         if _usable(base, private):
             return base

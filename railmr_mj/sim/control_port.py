@@ -88,15 +88,15 @@ class ControlPort:
         return offer()
 
     def end_compiled(self, state: tuple, X: np.ndarray) -> None:
-        """After a run with the compiled law: its state (x̂, s, started, fd, v) back into the
-        controller and this port's last command. ``X`` (T+1, 18) are the run's states: a
+        """After a run with the compiled law: its state (e0, e1, e2, fd, v; ``start_state`` of the
+        law) back into the controller and this port's last command. ``X`` (T+1, 18) are the run's states: a
         true-state controller also gets the one of its last control step."""
-        xhat, s, started, fd, v = state
+        e0, e1, started, fd, v = state
         if self._true_state:
             last = (X.shape[0] - 2) // self.every * self.every
-            self.controller.load_compiled_state(xhat, s, bool(started[0]), fd, X[last])
+            self.controller.load_compiled_state(e0, e1, bool(started[0]), fd, X[last])
         else:
-            self.controller.load_compiled_state(xhat, s, bool(started[0]), fd)
+            self.controller.load_compiled_state(e0, e1, bool(started[0]), fd)
         self.v = self.command = v.copy()
 
     def _delayed(self, command: np.ndarray) -> np.ndarray:

@@ -3,9 +3,9 @@
 The linear plant is advanced exactly over each step for a held damper force (zero-order hold)
 and a track input that varies linearly inside the step (first-order hold), by one matrix
 exponential computed once per run. The step loop is compiled with numba; the controller, a
-Python object, is called between compiled segments at its own rate, or, for an LQG law that
-offers it (``controllers/law_kernel.py``: the LQG and velocity-feedback laws), runs inside the
-compiled loop.
+Python object, is called between compiled segments at its own rate, or, for a law that offers
+a compiled form (``controllers/law_kernel.py``: the LQG and velocity-feedback laws), runs inside
+the compiled loop.
 """
 
 from __future__ import annotations

@@ -179,7 +179,7 @@ def _loop(sc, r: _Run, dev, port, X, defl, rate, U, Uf, sens, progress) -> None:
 
 
 def _law_bundles(port: ControlPort, lay: Layout, dev) -> tuple | None:
-    """(law, estimator state, sensor bundle) of ``stepping.control`` for a compiled law, or None."""
+    """(law, law state, sensor bundle) of ``stepping.control`` for a compiled law, or None."""
     law = port.compiled_law()
     if law is None:
         return None

@@ -6,8 +6,8 @@ t_k); :func:`end` writes the damper forces u_k, records the state, runs the acce
 (the sensors at t_k) and integrates to t_{k+1}. :func:`steps` runs whole steps with a compiled
 device in between, and :func:`steps_with_law` also the controller's compiled law
 (``controllers/law_kernel.py``) after each control step; a Python device or the first step (the
-device starts at rest there) goes through the halves from Python. MuJoCo is called at the addresses ``fns`` of
-``native.native_functions()``; ``m`` and ``d`` are ``MjModel._address`` and ``MjData._address``.
+device starts at rest there) goes through the halves from Python. MuJoCo is called at the
+addresses ``fns`` of ``native.native_functions()``; ``m`` and ``d`` are ``MjModel._address`` and ``MjData._address``.
 
 Bundles (tuples, to keep the calls short):
 
