@@ -148,7 +148,11 @@ def main(argv: list[str] | None = None) -> int:
           f"{'device':>7} {'mj_step':>8} {'control':>8} {'rest':>6}   engine / mj_step (moving, at rest)")
     for engine in args.engines.split(","):
         for mode in args.modes.split(","):
-            profile(engine, mode, min(args.duration, 1.0))  # warm-up: compilation, caches
+            # Warm-up (compilation, caches): unpatched first, since a kernel compiled while
+            # ``timed`` wraps another would find a Python function in its place.
+            simulate(RunSpec(mode=mode, track="fra6", duration=1.0, seed=1, engine=engine).scenario(),
+                     engine=engine)
+            profile(engine, mode, min(args.duration, 1.0))
             runs = [profile(engine, mode, args.duration) for _ in range(args.repeats)]
             med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
             us = {k: v / n * 1e6 for k, v in med.items()}

@@ -13,6 +13,9 @@ from scipy.integrate import solve_ivp
 from railmr_mj.model.mr_damper import (
     PK_ORDER,
     SpencerDampers,
+    _advance_each,
+    _filter_voltage,
+    _substeps,
     pack_params,
     spencer_advance,
     spencer_force,
@@ -278,3 +281,55 @@ def test_replay_is_force_then_step_bit_for_bit():
         a.replay(x[:, :2], xd, v, 5e-4)
     with pytest.raises(ValueError, match="finite"):
         a.replay(np.where(t[:, None] > 0.1, np.nan, x), xd, v, 5e-4)
+
+
+def _four_damper_motion(dt: float, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Deflections (m) and rates (m/s), (steps, 4): four different motions with many reversals."""
+    t = np.arange(0.0, T, dt)[:, None]
+    amp = np.array([0.01, 0.02, 0.004, 0.015])
+    om = np.array([4 * np.pi, 40.0, 90.0, 13.0])
+    return amp * np.sin(om * t), amp * om * np.cos(om * t)
+
+
+def _advance_all(advance, x, xd, v, dt, nsub, u0):
+    """States (steps, 3, 4) from calling ``advance`` at every step from rest at x[0]."""
+    y, z, u = x[0].copy(), np.zeros(4), np.array(u0, dtype=float)
+    out = np.empty((x.shape[0] - 1, 3, 4))
+    for k in range(x.shape[0] - 1):
+        advance(y, z, u, PK, x[k], xd[k], x[k + 1], xd[k + 1], v, dt, nsub)
+        out[k] = y, z, u
+    return out
+
+
+def _one_by_one(y, z, u, pk, x0, xd0, x1, xd1, v, dt, nsub):
+    _advance_each(y, z, u, pk, x0, xd0, x1, xd1, v, dt, nsub)
+    _filter_voltage(u, v, pk[13], dt)
+
+
+@pytest.mark.parametrize("dt, nsub", [(5e-4, 10), (5e-3, 1)])
+def test_dampers_stepped_together_equal_one_by_one_bit_for_bit(dt, nsub):
+    """The four dampers' stages side by side (``_advance_together``, when all have the same
+    sub-step count) give bit for bit the damper-by-damper update; with unequal counts (a long
+    step at 0 and 12 V) ``spencer_advance`` takes the damper-by-damper path."""
+    x, xd = _four_damper_motion(dt, 1.0)
+    v, u0 = np.array([0.0, 12.0, 3.0, 7.5]), [12.0, 0.0, 3.0, 1.0]
+    counts = {_substeps(PK, uu, vv, dt, nsub) for uu, vv in zip(u0, v)}
+    assert (len(counts) == 1) == (dt == 5e-4)  # both paths of spencer_advance are exercised
+    got = _advance_all(spencer_advance, x, xd, v, dt, nsub, u0)
+    want = _advance_all(_one_by_one, x, xd, v, dt, nsub, u0)
+    assert np.array_equal(got, want)
+    assert np.ptp(got[:, 1], axis=0).min() > 1e-3  # z swept a real hysteresis in every damper
+
+
+def test_each_damper_is_independent_of_the_others():
+    """A damper stepped among four gives bit for bit what it gives alone."""
+    dt = 5e-4
+    x, xd = _four_damper_motion(dt, 0.5)
+    v = np.array([0.0, 12.0, 3.0, 7.5])
+    together = _advance_all(spencer_advance, x, xd, v, dt, 10, v)
+    for j in range(4):
+        y, z, u = np.array([x[0, j]]), np.zeros(1), np.array([v[j]])
+        for k in range(x.shape[0] - 1):
+            spencer_advance(y, z, u, PK, x[k, j:j + 1], xd[k, j:j + 1], x[k + 1, j:j + 1],
+                            xd[k + 1, j:j + 1], v[j:j + 1], dt, 10)
+            assert (y[0], z[0], u[0]) == tuple(together[k, :, j])

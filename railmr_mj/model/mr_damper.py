@@ -32,6 +32,12 @@ time (u is snapped to v once within 1e-9 V, to keep u − v out of slow denormal
 The deflection inside the step is the cubic Hermite through (x0, ẋ0), (x1, ẋ1); only its rate is
 used, and its integral over the step is exactly x1 − x0, so y = x1 − r is consistent.
 
+An RK4 piece is a serial chain of four tanh calls and divisions. The dampers are independent, so
+when they all have the same sub-step count (always, at the default settings) their stages are
+evaluated side by side (``_advance_together``) and the CPU overlaps the chains. Each damper's
+arithmetic and its order are those of the damper-by-damper loop (``_advance_each``): the two
+agree bit for bit (tested).
+
 Measured (tests/test_mr_damper.py; x = 0.01·sin(4πt), 0.02·sin(40t) and 0.025·sin(40t) m at 0 and
 12 V, dt = 1e-3 s): the maximum force error falls ≈ 16× per halving of the sub-step (4th order);
 with the default 5e-5 s sub-steps it is ≤ 8e-7 of the peak force against scipy Radau
@@ -102,49 +108,53 @@ def substep_count(dt: float, max_substep: float) -> int:
 
 
 @njit(cache=True)
-def _bw_map(z0: float, dr: float, A: float, beta: float, gamma: float) -> float:
+def _bw_constants(A: float, beta: float, gamma: float) -> tuple:
+    """(β − γ, a₋, k₋, a₊, k₊) of ``_bw_map``: a = √(A/|b|), k = √(A·|b|) for the unloading
+    (b = β − γ; 0, 0 when it is 0) and loading (b = β + γ) branches, computed once per step."""
+    bm = beta - gamma
+    am, km = (math.sqrt(A / abs(bm)), math.sqrt(A * abs(bm))) if bm != 0.0 else (0.0, 0.0)
+    bp = beta + gamma
+    return bm, am, km, math.sqrt(A / bp), math.sqrt(A * bp)
+
+
+@njit(cache=True, inline="always")
+def _bw_map(z0: float, dr: float, A: float, bw: tuple) -> float:
     """Exact z after a monotone relative travel ``dr`` (m) from ``z0`` (m), Eq. 11 with n = 2.
 
     With s = sgn(dr), w = s·z and ρ = |dr| ≥ 0, Eq. 11 becomes dw/dρ = A − b·w² with
     b = β + γ while w > 0 (loading) and b = β − γ while w < 0 (unloading). For b > 0 the
     solution w = a·tanh(kρ + atanh(w0/a)), a = √(A/b), k = √(A·b), is evaluated by the tanh
     addition formula, w = a·(w0 + a·t)/(a + w0·t) with t = tanh(kρ): one tanh, no atanh, and the
-    same expression covers w0 > a (the coth branch).
+    same expression covers w0 > a (the coth branch). ``bw`` = ``_bw_constants(A, β, γ)``.
     """
     if dr == 0.0:
         return z0
+    bm, am, km, ap, kp = bw
     s = 1.0 if dr > 0.0 else -1.0
     w = s * z0
     rho = abs(dr)
     if w < 0.0:
-        bm = beta - gamma
         if bm == 0.0:  # the paper's γ = β: unloading is linear, dw/dρ = A
             rho0 = -w / A
             if rho <= rho0:
                 return s * (w + A * rho)
         elif bm > 0.0:
-            a = math.sqrt(A / bm)
-            k = math.sqrt(A * bm)
-            t = math.tanh(k * rho)
-            wn = a * (w + a * t) / (a + w * t)
+            t = math.tanh(km * rho)
+            wn = am * (w + am * t) / (am + w * t)
             if wn <= 0.0:
                 return s * wn
-            rho0 = math.atanh(min(-w / a, 1.0 - 1e-16)) / k
+            rho0 = math.atanh(min(-w / am, 1.0 - 1e-16)) / km
         else:
-            a = math.sqrt(-A / bm)
-            k = math.sqrt(-A * bm)
-            th = math.atan(w / a)
-            rho0 = -th / k
+            th = math.atan(w / am)
+            rho0 = -th / km
             if rho <= rho0:
-                return s * a * math.tan(k * rho + th)
+                return s * am * math.tan(km * rho + th)
         rho = max(rho - rho0, 0.0)  # w reached 0: continue on the loading branch
         w = 0.0
-    bp = beta + gamma
-    a = math.sqrt(A / bp)
-    if w == a:  # saturated: stays (common at large strokes, saves the tanh)
-        return s * a
-    t = math.tanh(math.sqrt(A * bp) * rho)
-    return s * a * (w + a * t) / (a + w * t)
+    if w == ap:  # saturated: stays (common at large strokes, saves the tanh)
+        return s * ap
+    t = math.tanh(kp * rho)
+    return s * ap * (w + ap * t) / (ap + w * t)
 
 
 @njit(cache=True, inline="always")
@@ -154,36 +164,171 @@ def _hermite_rate(s: float, dt: float, x0: float, xd0: float, x1: float, xd1: fl
             + (3.0 * s * s - 2.0 * s) * xd1)
 
 
-@njit(cache=True)
-def _rk4_piece(r, z, ta, hh, pk, dt, x0, xd0, x1, xd1, v, g, q, k1):
-    """One RK4 piece of ṙ = W(t, r) from step time ``ta`` over ``hh`` (s); z mapped exactly.
-
-    ``g`` = u(ta) − v (V) and ``q`` = exp(−η·hh/2) give the exact filtered voltage at the
-    stage times without calling exp; ``k1`` is W at the start (carried over from the previous
-    piece). Returns (r, z, W) at the end.
-    """
-    c0a, c0b, k0, c1a, c1b = pk[0], pk[1], pk[2], pk[3], pk[4]
-    aa, ab, gam, bet, A = pk[7], pk[8], pk[9], pk[10], pk[11]
-    tm = ta + 0.5 * hh
-    te = ta + hh
+@njit(cache=True, inline="always")
+def _piece_coefficients(ta, hh, pk, dt, x0, xd0, x1, xd1, v, g, q):
+    """W(t, r) = (c1·ẋ − α·z(r) − k0·r)/(c0 + c1) at the middle and the end of the RK4 piece
+    from step time ``ta`` over ``hh`` (s), as (c1·ẋ, α, 1/(c0 + c1)) at each. ``g`` = u(ta) − v
+    (V) and ``q`` = exp(−η·hh/2) give the exact filtered voltage there without calling exp."""
+    c0a, c0b, c1a, c1b, aa, ab = pk[0], pk[1], pk[3], pk[4], pk[7], pk[8]
     um = v + g * q
     ue = v + g * q * q
-    xdm = _hermite_rate(tm / dt, dt, x0, xd0, x1, xd1)
-    xde = _hermite_rate(te / dt, dt, x0, xd0, x1, xd1)
-    alm, c1m = aa + ab * um, c1a + c1b * um
-    ale, c1e = aa + ab * ue, c1a + c1b * ue
-    im = 1.0 / (c0a + c0b * um + c1m)
-    ie = 1.0 / (c0a + c0b * ue + c1e)
-    d = 0.5 * hh * k1
-    k2 = (c1m * xdm - alm * _bw_map(z, d, A, bet, gam) - k0 * (r + d)) * im
-    d = 0.5 * hh * k2
-    k3 = (c1m * xdm - alm * _bw_map(z, d, A, bet, gam) - k0 * (r + d)) * im
-    d = hh * k3
-    k4 = (c1e * xde - ale * _bw_map(z, d, A, bet, gam) - k0 * (r + d)) * ie
+    xdm = _hermite_rate((ta + 0.5 * hh) / dt, dt, x0, xd0, x1, xd1)
+    xde = _hermite_rate((ta + hh) / dt, dt, x0, xd0, x1, xd1)
+    c1m, c1e = c1a + c1b * um, c1a + c1b * ue
+    return (c1m * xdm, aa + ab * um, 1.0 / (c0a + c0b * um + c1m),
+            c1e * xde, aa + ab * ue, 1.0 / (c0a + c0b * ue + c1e))
+
+
+@njit(cache=True, inline="always")
+def _rate(cx, al, inv, z, d, r, k0, A, bw):
+    """W at the trial point r + d (z mapped exactly over d) with coefficients (c1·ẋ, α, 1/(c0 + c1))."""
+    return (cx - al * _bw_map(z, d, A, bw) - k0 * (r + d)) * inv
+
+
+@njit(cache=True, inline="always")
+def _rk4_finish(r, z, hh, k1, k2, k3, k4, cxe, ale, ie, k0, A, bw):
+    """(r, z, W) at the end of an RK4 piece from its four stage rates."""
     d = hh / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    zn = _bw_map(z, d, A, bet, gam)
+    zn = _bw_map(z, d, A, bw)
     rn = r + d
-    return rn, zn, (c1e * xde - ale * zn - k0 * rn) * ie
+    return rn, zn, (cxe - ale * zn - k0 * rn) * ie
+
+
+@njit(cache=True)
+def _rk4_piece(r, z, ta, hh, pk, bw, dt, x0, xd0, x1, xd1, v, g, q, k1):
+    """One RK4 piece of ṙ = W(t, r) from step time ``ta`` over ``hh`` (s); z mapped exactly.
+    ``k1`` is W at the start (carried over from the previous piece). Returns (r, z, W) at the end."""
+    k0, A = pk[2], pk[11]
+    cxm, alm, im, cxe, ale, ie = _piece_coefficients(ta, hh, pk, dt, x0, xd0, x1, xd1, v, g, q)
+    k2 = _rate(cxm, alm, im, z, 0.5 * hh * k1, r, k0, A, bw)
+    k3 = _rate(cxm, alm, im, z, 0.5 * hh * k2, r, k0, A, bw)
+    k4 = _rate(cxe, ale, ie, z, hh * k3, r, k0, A, bw)
+    return _rk4_finish(r, z, hh, k1, k2, k3, k4, cxe, ale, ie, k0, A, bw)
+
+
+@njit(cache=True)
+def _split_at_reversal(r, z, ta, h, pk, bw, dt, x0, xd0, x1, xd1, v, g, k1, kn):
+    """The sub-step redone as two pieces split at the (linearly estimated) instant where the
+    relative velocity reversed (W went from ``k1`` to ``kn``), each one-directional."""
+    eta = pk[13]
+    th = k1 / (k1 - kn)
+    qa = math.exp(-0.5 * eta * th * h)
+    qb = math.exp(-0.5 * eta * (1.0 - th) * h)
+    rm, zm, km = _rk4_piece(r, z, ta, th * h, pk, bw, dt, x0, xd0, x1, xd1, v, g, qa, k1)
+    return _rk4_piece(rm, zm, ta + th * h, (1.0 - th) * h, pk, bw, dt, x0, xd0, x1, xd1, v,
+                      g * qa * qa, qb, km)
+
+
+@njit(cache=True)
+def _substeps(pk, u0, v, dt, nsub):
+    """Sub-steps of one damper over dt (s): ``nsub`` raised so that h·λ_max ≤ 1. λ(u) is a ratio
+    of affine functions of u, so its maximum over the step is at an end, u0 or v (V)."""
+    c0a, c0b, k0, c1a, c1b = pk[0], pk[1], pk[2], pk[3], pk[4]
+    aa, ab, gam, bet, A = pk[7], pk[8], pk[9], pk[10], pk[11]
+    slope = A * max(1.0, 2.0 * gam / (bet + gam))  # max dz/dr for |z| ≤ saturation
+    lam = 0.0
+    for uu in (u0, v):
+        lam = max(lam, ((aa + ab * uu) * slope + k0) / (c0a + c0b * uu + c1a + c1b * uu))
+    return max(nsub, int(math.ceil(dt * lam)), 1)
+
+
+@njit(cache=True)
+def _common_substeps(pk, u, v, dt, nsub):
+    """The sub-step count of every damper when they all have the same one, else 0 (or no damper)."""
+    ns = 0
+    for j in range(u.shape[0]):
+        nj = _substeps(pk, u[j], v[j], dt, nsub)
+        if j > 0 and nj != ns:
+            return 0
+        ns = nj
+    return ns
+
+
+@njit(cache=True)
+def _start_rate(pk, r, z, xd, u):
+    """W = ṙ (m/s) at relative displacement r (m), z (m), deflection rate xd (m/s), voltage u (V)."""
+    c0a, c0b, k0, c1a, c1b, aa, ab = pk[0], pk[1], pk[2], pk[3], pk[4], pk[7], pk[8]
+    return ((c1a + c1b * u) * xd - (aa + ab * u) * z - k0 * r) / (c0a + c0b * u + c1a + c1b * u)
+
+
+@njit(cache=True)
+def _filter_voltage(u, v, eta, dt):
+    """Filtered voltages (V) after dt (s), exact for v held; snapped to v within 1e-9 V, or u − v
+    decays into denormals, which are ~100× slower."""
+    for j in range(u.shape[0]):
+        un = v[j] + (u[j] - v[j]) * math.exp(-eta * dt)
+        u[j] = v[j] if abs(un - v[j]) < 1e-9 else un
+
+
+@njit(cache=True)
+def _advance_each(y, z, u, pk, x0, xd0, x1, xd1, v, dt, nsub):
+    """``spencer_advance``'s (r, z) update one damper after the other, each with its own count."""
+    eta = pk[13]
+    bw = _bw_constants(pk[11], pk[10], pk[9])
+    for j in range(y.shape[0]):
+        ns = _substeps(pk, u[j], v[j], dt, nsub)
+        h = dt / ns
+        r = x0[j] - y[j]
+        zz = z[j]
+        k1 = _start_rate(pk, r, zz, xd0[j], u[j])
+        q = math.exp(-0.5 * eta * h)
+        g = u[j] - v[j]  # u(t) − v, decays by q² per sub-step
+        for i in range(ns):
+            rn, zn, kn = _rk4_piece(r, zz, i * h, h, pk, bw, dt, x0[j], xd0[j], x1[j], xd1[j],
+                                    v[j], g, q, k1)
+            if k1 * kn < 0.0:
+                rn, zn, kn = _split_at_reversal(r, zz, i * h, h, pk, bw, dt, x0[j], xd0[j], x1[j],
+                                                xd1[j], v[j], g, k1, kn)
+            r, zz, k1 = rn, zn, kn
+            g *= q * q
+        y[j] = x1[j] - r
+        z[j] = zz
+
+
+@njit(cache=True)
+def _advance_together(y, z, u, pk, x0, xd0, x1, xd1, v, dt, ns):
+    """The same update with ``ns`` sub-steps for every damper, stage by stage across dampers.
+
+    Each damper's arithmetic is that of ``_advance_each``, in the same order, so the results are
+    bit for bit the same; only the order between dampers changes. A piece is a serial chain of
+    four tanh calls and divisions: the dampers' independent chains side by side let the CPU
+    overlap them (about twice as fast for four dampers, ``benchmarks/bench_profile.py``).
+    """
+    k0, A, eta = pk[2], pk[11], pk[13]
+    bw = _bw_constants(A, pk[10], pk[9])
+    n = y.shape[0]
+    R, Z, K1, G, K2, K3, K4, CXM, ALM, IM, CXE, ALE, IE = range(13)
+    w = np.empty((13, n))  # per damper: r, z, W, u − v, stage rates, piece coefficients
+    for j in range(n):
+        w[R, j] = x0[j] - y[j]
+        w[Z, j] = z[j]
+        w[K1, j] = _start_rate(pk, w[R, j], z[j], xd0[j], u[j])
+        w[G, j] = u[j] - v[j]
+    h = dt / ns
+    q = math.exp(-0.5 * eta * h)
+    for i in range(ns):
+        ta = i * h
+        for j in range(n):
+            (w[CXM, j], w[ALM, j], w[IM, j], w[CXE, j], w[ALE, j],
+             w[IE, j]) = _piece_coefficients(ta, h, pk, dt, x0[j], xd0[j], x1[j], xd1[j], v[j], w[G, j], q)
+        for j in range(n):
+            w[K2, j] = _rate(w[CXM, j], w[ALM, j], w[IM, j], w[Z, j], 0.5 * h * w[K1, j], w[R, j], k0, A, bw)
+        for j in range(n):
+            w[K3, j] = _rate(w[CXM, j], w[ALM, j], w[IM, j], w[Z, j], 0.5 * h * w[K2, j], w[R, j], k0, A, bw)
+        for j in range(n):
+            w[K4, j] = _rate(w[CXE, j], w[ALE, j], w[IE, j], w[Z, j], h * w[K3, j], w[R, j], k0, A, bw)
+        for j in range(n):
+            k1 = w[K1, j]
+            rn, zn, kn = _rk4_finish(w[R, j], w[Z, j], h, k1, w[K2, j], w[K3, j], w[K4, j], w[CXE, j],
+                                     w[ALE, j], w[IE, j], k0, A, bw)
+            if k1 * kn < 0.0:
+                rn, zn, kn = _split_at_reversal(w[R, j], w[Z, j], ta, h, pk, bw, dt, x0[j], xd0[j],
+                                                x1[j], xd1[j], v[j], w[G, j], k1, kn)
+            w[R, j], w[Z, j], w[K1, j] = rn, zn, kn
+            w[G, j] *= q * q
+    for j in range(n):
+        y[j] = x1[j] - w[R, j]
+        z[j] = w[Z, j]
 
 
 @njit(cache=True)
@@ -242,47 +387,13 @@ def spencer_advance(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray,
     nsub : int
         Requested number of RK4 sub-steps; raised where needed so that h·λ_max ≤ 1.
     """
-    c0a, c0b, k0, c1a, c1b = pk[0], pk[1], pk[2], pk[3], pk[4]
-    aa, ab, gam, bet, A, eta = pk[7], pk[8], pk[9], pk[10], pk[11], pk[13]
-    slope = A * max(1.0, 2.0 * gam / (bet + gam))  # max dz/dr for |z| ≤ saturation
-    for j in range(y.shape[0]):
-        u0 = u[j]
-        vj = v[j]
-        if dt > 0.0:
-            # λ(u) is a ratio of affine functions of u: its maximum over the step is at an end.
-            lam = 0.0
-            for uu in (u0, vj):
-                lam = max(lam, ((aa + ab * uu) * slope + k0) / (c0a + c0b * uu + c1a + c1b * uu))
-            ns = max(nsub, int(math.ceil(dt * lam)), 1)
-            h = dt / ns
-            r = x0[j] - y[j]
-            zz = z[j]
-            k1 = ((c1a + c1b * u0) * xd0[j] - (aa + ab * u0) * zz - k0 * r) / (
-                c0a + c0b * u0 + c1a + c1b * u0)
-            q = math.exp(-0.5 * eta * h)
-            g = u0 - vj  # u(t) − v, decays by q² per sub-step
-            for i in range(ns):
-                ta = i * h
-                rn, zn, kn = _rk4_piece(r, zz, ta, h, pk, dt, x0[j], xd0[j], x1[j], xd1[j],
-                                        vj, g, q, k1)
-                if k1 * kn < 0.0:
-                    # Relative velocity reversed inside the sub-step: redo it as two pieces
-                    # split at the (linearly estimated) reversal, each one-directional.
-                    th = k1 / (k1 - kn)
-                    qa = math.exp(-0.5 * eta * th * h)
-                    qb = math.exp(-0.5 * eta * (1.0 - th) * h)
-                    rm, zm, km = _rk4_piece(r, zz, ta, th * h, pk, dt, x0[j], xd0[j], x1[j],
-                                            xd1[j], vj, g, qa, k1)
-                    rn, zn, kn = _rk4_piece(rm, zm, ta + th * h, (1.0 - th) * h, pk, dt,
-                                            x0[j], xd0[j], x1[j], xd1[j], vj, g * qa * qa, qb,
-                                            km)
-                r, zz, k1 = rn, zn, kn
-                g *= q * q
-            y[j] = x1[j] - r
-            z[j] = zz
-        un = vj + (u0 - vj) * math.exp(-eta * dt)  # exact for v held over the step
-        # Snap the last 1e-9 V: otherwise u − v decays into denormals, which are ~100× slower.
-        u[j] = vj if abs(un - vj) < 1e-9 else un
+    if dt > 0.0:
+        ns = _common_substeps(pk, u, v, dt, nsub)
+        if ns > 0:
+            _advance_together(y, z, u, pk, x0, xd0, x1, xd1, v, dt, ns)
+        else:
+            _advance_each(y, z, u, pk, x0, xd0, x1, xd1, v, dt, nsub)
+    _filter_voltage(u, v, pk[13], dt)
 
 
 @njit(cache=True)
