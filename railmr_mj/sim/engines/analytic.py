@@ -25,7 +25,7 @@ from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, kernel_advance, ke
 from railmr_mj.sim.engine_registry import register_engine
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
-__all__ = ["run", "discretize_foh", "make_result", "segment"]
+__all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers"]
 
 
 
@@ -50,24 +50,55 @@ def discretize_foh(A: np.ndarray, Bu: np.ndarray, Bw: np.ndarray, dt: float):
 
 
 @njit(cache=True)
-def segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, cmd, dt, nsub, f_rest,
-             qlim, vlim):
-    """Advance steps k0 → k1 in place; return the first bad step index, or −1."""
+def step_buffers(X, W, S):
+    """Work arrays of ``advance_steps`` for states X (T+1, 2n), rails W and damper Jacobian S
+    (m, n): Φx, Γu·u, Γw0·w, Γw1·Δw; Δw; q and q̇ at both ends; δ and δ̇ at both ends."""
+    n = S.shape[1]
+    return (np.empty((4, X.shape[1])), np.empty(W.shape[1]), np.empty((4, n)), np.empty((4, S.shape[0])))
+
+
+@njit(cache=True)
+def advance_steps(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, cmd, dt, nsub, f_rest,
+                  qlim, vlim, buf):
+    """Advance steps k0 → k1 in place with the work arrays ``buf`` (``step_buffers``); return the
+    first bad step index, or −1.
+
+    x⁺ = ((Φx + Γu·u) + Γw0·w) + Γw1·Δw, each product one BLAS call into its own work row: the
+    operations and their order of ``Phi @ x + Gu @ u + ...``, without a temporary array per term.
+    """
+    parts, dw, qs, defl = buf
     for k in range(k0, k1):
         x = X[k]
-        xn = Phi @ x + Gu @ U[k] + Gw0 @ W[k] + Gw1 @ (W[k + 1] - W[k])
+        xn = X[k + 1]
+        np.dot(Phi, x, parts[0])
+        np.dot(Gu, U[k], parts[1])
+        np.dot(Gw0, W[k], parts[2])
+        for i in range(dw.shape[0]):
+            dw[i] = W[k + 1, i] - W[k, i]
+        np.dot(Gw1, dw, parts[3])
+        ok = True
         for i in range(xn.shape[0]):
-            if not (abs(xn[i]) < (qlim if i < 9 else vlim)):  # also catches NaN
-                X[k + 1] = xn
-                return k + 1
-        X[k + 1] = xn
+            xn[i] = parts[0, i] + parts[1, i] + parts[2, i] + parts[3, i]
+            ok = ok and abs(xn[i]) < (qlim if i < qs.shape[1] else vlim)  # also catches NaN
+        if not ok:
+            return k + 1
         if kind != KERNEL_NONE and kind != KERNEL_PYTHON:
-            q1 = xn[:9].copy()
-            qd1 = xn[9:].copy()
-            kernel_advance(kind, st, pk, S @ x[:9].copy(), S @ x[9:].copy(), S @ q1, S @ qd1,
-                           cmd, dt, nsub)
-            kernel_force(kind, st, pk, S @ q1, S @ qd1, cmd, f_rest, U[k + 1], Uf[k + 1])
+            n = qs.shape[1]
+            for i in range(n):
+                qs[0, i], qs[1, i], qs[2, i], qs[3, i] = x[i], x[n + i], xn[i], xn[n + i]
+            for r in range(4):
+                np.dot(S, qs[r], defl[r])
+            kernel_advance(kind, st, pk, defl[0], defl[1], defl[2], defl[3], cmd, dt, nsub)
+            kernel_force(kind, st, pk, defl[2], defl[3], cmd, f_rest, U[k + 1], Uf[k + 1])
     return -1
+
+
+@njit(cache=True)
+def segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, cmd, dt, nsub, f_rest,
+            qlim, vlim):
+    """Advance steps k0 → k1 in place; return the first bad step index, or −1."""
+    return advance_steps(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, cmd, dt, nsub,
+                         f_rest, qlim, vlim, step_buffers(X, W, S))
 
 
 @njit(cache=True)
@@ -86,6 +117,7 @@ def controlled_segment(k0, k1, every, X, U, Uf, W, disc, S, dev, limits, out, la
     e0, e1, e2, fd, v = est
     vc, fdes = rec
     T = X.shape[0] - 1
+    buf = step_buffers(X, W, S)
     for a in range(k0, k1, every):
         b = min(a + every, k1)
         y = Co @ X[a] + D @ U[a] + H @ W[a]
@@ -96,8 +128,8 @@ def controlled_segment(k0, k1, every, X, U, Uf, W, disc, S, dev, limits, out, la
         for j in range(a, min(a + every, T + 1)):
             fdes[j] = fd
             vc[j] = v
-        bad = segment(a, b, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, v, dt, nsub, f_rest,
-                      limits[0], limits[1])
+        bad = advance_steps(a, b, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, v, dt, nsub,
+                            f_rest, limits[0], limits[1], buf)
         if bad >= 0:
             return bad, -1
     return -1, -1
