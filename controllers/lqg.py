@@ -557,8 +557,13 @@ class LQGController:
         subclass's, or one set on the instance), or an ``oracle_state`` unless ``true_state``
         (the caller's promise that the hook returns the state the engine hands the control
         port: the law then reads that)."""
+        return self._compiled_law(LQGController, true_state)
+
+    def _compiled_law(self, step_of: type, true_state: bool) -> CompiledLQG | None:
+        """``compiled_law`` for a controller whose ``step`` must be ``step_of``'s (a subclass
+        that only changes the voltage rule passes itself, then sets the rule)."""
         est = self._est
-        if (not runs_methods_of(self, LQGController, ("step", "reset"))
+        if (not runs_methods_of(self, step_of, ("step",)) or not runs_methods_of(self, LQGController, ("reset",))
                 or (self.oracle_state is not None) != true_state
                 or not isinstance(est, SteadyStateEstimator)):
             return None

@@ -5,7 +5,8 @@ csz = 0), Aᵀ P + P A = −Q; each damper goes to Vmax when its measured force 
 faster (x̂ᵀ P Bᵢ fᵢ < 0), else to 0 V. Q = C_cᵀ C_c + ε·I weights what ride comfort measures, the
 car-body and passenger-point accelerations (the outputs of ``controllers/comfort_lqg.py``), with
 ε = 1e-6 of its largest eigenvalue to make it definite. x̂ is the correlated-noise Kalman
-estimate of the comfort LQG (its desired force is computed and recorded, not used).
+estimate of the comfort LQG (its desired force is computed and recorded, not used). The law runs
+compiled like the LQG (``controllers/lqg_kernel.py``, rule LYAPUNOV) where the engines can.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from railmr_mj.model.analytic import passenger_matrix
 from railmr_mj.model.params import Params
 
 from .comfort_lqg import ComfortLQGController
+from .lqg_kernel import LYAPUNOV, CompiledLQG
 
 __all__ = ["LyapunovControl", "lyapunov_matrix", "make"]
 
@@ -45,6 +47,12 @@ class LyapunovControl(ComfortLQGController):
         f = np.asarray(forces, dtype=float)
         decrease = (self.estimate @ self._PB) * f  # x̂ᵀ P Bᵢ fᵢ per damper
         return np.where(decrease < 0, self._vmax, 0.0)
+
+    def compiled_law(self, true_state: bool = False) -> CompiledLQG | None:
+        """The comfort LQG's compiled law with this voltage rule (None where the LQG's would
+        be, or ``step`` is not this class's)."""
+        law = self._compiled_law(LyapunovControl, true_state)
+        return None if law is None else law._replace(rule=LYAPUNOV, PB=self._PB)
 
 
 def make(params: Params, dt: float, wheelset_input: str) -> LyapunovControl:

@@ -1,7 +1,8 @@
 """The laws inside the engines' compiled loops are the Python controllers, bit for bit.
 
 ``controllers/lqg_kernel.py`` repeats ``LQGController.step`` (steady estimator, ZOH or FOH
-hold, u_d = −K x̂, Equation 20) and ``controllers/velocity_kernel.py`` ``VelocityLaw.step``
+hold, u_d = −K x̂, Equation 20; clipped-optimal's and Lyapunov control's voltage rules on the
+comfort LQG) and ``controllers/velocity_kernel.py`` ``VelocityLaw.step``
 (skyhook, groundhook, hybrid, modal skyhook) for the engines' compiled loops; ``ControlPort.compiled_law``
 offers them only where the port adds nothing (no noise, no delay, a voltage device). The
 investigation's true-state bounds (``TrueStateLQG``) run the LQG law on the engine's state.
@@ -38,7 +39,7 @@ def _python_path(monkeypatch):
 @pytest.mark.parametrize("engine", ["analytic", "mujoco"])
 @pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort",  # ZOH and FOH holds
                                   "skyhook", "skyhook-continuous", "groundhook", "hybrid",  # velocity laws
-                                  "modal-skyhook"])
+                                  "modal-skyhook", "clipped-optimal", "lyapunov"])
 def test_compiled_law_equals_python_controller(engine, mode, monkeypatch):
     sc = RunSpec(mode=mode, track="fra6", duration=1.0, seed=3, engine=engine).scenario()
     assert control_port.ControlPort(sc, sc.make_device(), 1).compiled_law() is not None
@@ -53,8 +54,7 @@ def test_compiled_law_equals_python_controller(engine, mode, monkeypatch):
 @pytest.mark.parametrize("mode, kw", [
     ("semiactive", {"sensor_noise": 0.05}),   # noise is drawn in the port, from numpy's generator
     ("semiactive", {"control_delay": 2e-3}),  # the delay line is the port's
-    ("clipped-optimal", {}),                  # its own step
-    ("lyapunov", {}),                         # not a compiled law's form
+    ("lyapunov", {"sensor_noise": 0.05}),
 ])
 def test_compiled_law_only_where_exact(mode, kw):
     sc = RunSpec(mode=mode, track="fra6", duration=0.1, seed=3, **kw).scenario()
@@ -94,6 +94,16 @@ def test_changed_instances_and_parts_have_no_compiled_law():
     assert TrueStateLQG(LQGController(P)).compiled_law() is not None
 
 
+@pytest.mark.parametrize("mode", ["clipped-optimal", "lyapunov"])
+def test_comfort_rule_with_its_own_step_has_no_compiled_law(mode):
+    """A subclass that changes the voltage rule's ``step`` would be compiled with the old rule."""
+    class Inverted(type(make_controller(mode, P))):
+        def step(self, t, accelerations, forces):
+            return self._vmax - super().step(t, accelerations, forces)
+
+    assert Inverted(P).compiled_law() is None and make_controller(mode, P).compiled_law() is not None
+
+
 def test_oracle_controller_has_no_compiled_law():
     ctl = make_controller("semiactive", P)
     ctl.oracle_state = lambda t: np.zeros(18)
@@ -122,7 +132,7 @@ def _controllers_after_run(mode: str, engine: str, monkeypatch) -> list:
 
 
 @pytest.mark.parametrize("engine", ["analytic", "mujoco"])
-@pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort"])
+@pytest.mark.parametrize("mode", ["semiactive", "semiactive-comfort", "clipped-optimal", "lyapunov"])
 def test_controller_reads_as_after_python_steps(engine, mode, monkeypatch):
     """After a compiled run the controller's estimate and desired force are the Python path's,
     and it steps on from there identically."""

@@ -135,4 +135,5 @@ def test_the_rule_sees_the_kernels():
     assert {"railmr_mj.model.mr_damper", "railmr_mj.sim.devices", "railmr_mj.sim.engines.analytic",
             "railmr_mj.sim.mujoco.stepping", "controllers.lqg_kernel"} <= HASHED
     analytic = importlib.import_module("railmr_mj.sim.engines.analytic")
-    assert isinstance(analytic.segment, CPUDispatcher) and "KERNEL_NONE" in analytic.segment.py_func.__code__.co_names
+    step = analytic.advance_steps
+    assert isinstance(step, CPUDispatcher) and "KERNEL_NONE" in step.py_func.__code__.co_names
