@@ -561,9 +561,12 @@ class LQGController:
 
     def _compiled_law(self, step_of: type, true_state: bool) -> CompiledLQG | None:
         """``compiled_law`` for a controller whose ``step`` must be ``step_of``'s (a subclass
-        that only changes the voltage rule passes itself, then sets the rule)."""
+        that only changes the voltage rule passes itself, then sets the rule); the ``step``
+        that ``step_of``'s calls through ``super()`` must be this class's."""
         est = self._est
+        below = super(step_of, self).step if step_of is not LQGController else self.step
         if (not runs_methods_of(self, step_of, ("step",)) or not runs_methods_of(self, LQGController, ("reset",))
+                or getattr(below, "__func__", None) is not LQGController.step
                 or (self.oracle_state is not None) != true_state
                 or not isinstance(est, SteadyStateEstimator)):
             return None

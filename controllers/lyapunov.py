@@ -51,6 +51,8 @@ class LyapunovControl(ComfortLQGController):
     def compiled_law(self, true_state: bool = False) -> CompiledLQG | None:
         """The comfort LQG's compiled law with this voltage rule (None where the LQG's would
         be, or ``step`` is not this class's)."""
+        if type(self).estimate is not LyapunovControl.estimate:  # the rule reads x̂ through it
+            return None
         law = self._compiled_law(LyapunovControl, true_state)
         return None if law is None else law._replace(rule=LYAPUNOV, PB=self._PB)
 

@@ -66,7 +66,8 @@ class TrueStateLQG:
 
     The control port hands the true state x (18,) to :meth:`observe_state`; the wrapped
     :class:`controllers.lqg.LQGController` (or subclass) uses it through its ``oracle_state``
-    hook, so the same Equation 20 voltages follow. Its estimator still runs (for comparison).
+    hook for its desired force, and its own voltage rule follows (Equation 20 for the LQG).
+    Its estimator still runs (for comparison).
     Works on every engine: the state is the engine's own.
     """
 

@@ -104,6 +104,28 @@ def test_comfort_rule_with_its_own_step_has_no_compiled_law(mode):
     assert Inverted(P).compiled_law() is None and make_controller(mode, P).compiled_law() is not None
 
 
+def test_comfort_rules_below_another_step_or_estimate_have_no_compiled_law():
+    """What a subclass changes under the rule: the ``step`` its ``super()`` reaches (a mix-in
+    earlier in the MRO than the LQG's), or the estimate Lyapunov control reads."""
+    class Wobble(LQGController):
+        def step(self, t, accelerations, forces):
+            return super().step(t, 1.01 * np.asarray(accelerations), forces)
+
+    class MixedClipped(type(make_controller("clipped-optimal", P)), Wobble):
+        pass
+
+    class MixedLyapunov(type(make_controller("lyapunov", P)), Wobble):
+        pass
+
+    class Shifted(type(make_controller("lyapunov", P))):
+        @property
+        def estimate(self):
+            return super().estimate + 1e-3
+
+    for cls in (MixedClipped, MixedLyapunov, Shifted):
+        assert cls(P).compiled_law() is None, cls.__name__
+
+
 def test_oracle_controller_has_no_compiled_law():
     ctl = make_controller("semiactive", P)
     ctl.oracle_state = lambda t: np.zeros(18)

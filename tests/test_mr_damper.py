@@ -28,18 +28,18 @@ Z_SAT = (P.A / (P.gamma + P.beta)) ** (1.0 / P.n)  # ≈ 6.44e-3 m
 MOTIONS = {"2Hz_1cm": (0.01, 2 * math.pi * 2.0), "40rad_2cm": (0.02, 40.0)}
 
 
-def simulate(X, om, volts, dt, nsub, T, u0=None):
+def simulate(X, om, volts, dt, nsub, T, u0=None, pk=PK):
     """Kernel run of one damper under x = X·sin(om·t); returns t, force (N), z (m), u (V)."""
     t = np.arange(int(round(T / dt)) + 1) * dt
     x, xd = X * np.sin(om * t), X * om * np.cos(om * t)
     y, z = np.array([x[0]]), np.array([0.0])
     u = np.array([volts if u0 is None else u0], dtype=float)
     v = np.array([volts], dtype=float)
-    F, Z, U = [spencer_force(y, z, u, PK, x[:1], xd[:1])[0]], [0.0], [u[0]]
+    F, Z, U = [spencer_force(y, z, u, pk, x[:1], xd[:1])[0]], [0.0], [u[0]]
     for k in range(t.size - 1):
-        spencer_advance(y, z, u, PK, x[k:k + 1], xd[k:k + 1], x[k + 1:k + 2], xd[k + 1:k + 2],
+        spencer_advance(y, z, u, pk, x[k:k + 1], xd[k:k + 1], x[k + 1:k + 2], xd[k + 1:k + 2],
                         v, dt, nsub)
-        F.append(spencer_force(y, z, u, PK, x[k + 1:k + 2], xd[k + 1:k + 2])[0])
+        F.append(spencer_force(y, z, u, pk, x[k + 1:k + 2], xd[k + 1:k + 2])[0])
         Z.append(z[0])
         U.append(u[0])
     return t, np.array(F), np.array(Z), np.array(U)
@@ -291,12 +291,12 @@ def _four_damper_motion(dt: float, T: float) -> tuple[np.ndarray, np.ndarray]:
     return amp * np.sin(om * t), amp * om * np.cos(om * t)
 
 
-def _advance_all(advance, x, xd, v, dt, nsub, u0):
+def _advance_all(advance, x, xd, v, dt, nsub, u0, pk=PK):
     """States (steps, 3, 4) from calling ``advance`` at every step from rest at x[0]."""
     y, z, u = x[0].copy(), np.zeros(4), np.array(u0, dtype=float)
     out = np.empty((x.shape[0] - 1, 3, 4))
     for k in range(x.shape[0] - 1):
-        advance(y, z, u, PK, x[k], xd[k], x[k + 1], xd[k + 1], v, dt, nsub)
+        advance(y, z, u, pk, x[k], xd[k], x[k + 1], xd[k + 1], v, dt, nsub)
         out[k] = y, z, u
     return out
 
@@ -306,19 +306,40 @@ def _one_by_one(y, z, u, pk, x0, xd0, x1, xd1, v, dt, nsub):
     _filter_voltage(u, v, pk[13], dt)
 
 
+# Bouc–Wen shapes: the paper's β = γ (linear unloading), and β > γ and β < γ (tanh and tan).
+SHAPES = {"paper": PK, "beta>gamma": pack_params(dataclasses.replace(P, beta=2.0 * P.gamma)),
+          "beta<gamma": pack_params(dataclasses.replace(P, beta=0.5 * P.gamma))}
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
 @pytest.mark.parametrize("dt, nsub", [(5e-4, 10), (5e-3, 1)])
-def test_dampers_stepped_together_equal_one_by_one_bit_for_bit(dt, nsub):
+def test_dampers_stepped_together_equal_one_by_one_bit_for_bit(dt, nsub, shape):
     """The four dampers' stages side by side (``_advance_together``, when all have the same
-    sub-step count) give bit for bit the damper-by-damper update; with unequal counts (a long
-    step at 0 and 12 V) ``spencer_advance`` takes the damper-by-damper path."""
+    sub-step count) give bit for bit the damper-by-damper update. With unequal counts (a long
+    step at 0 and 12 V) ``spencer_advance`` must not step them together: one count for all would
+    change the dampers whose own count differs."""
+    pk = SHAPES[shape]
     x, xd = _four_damper_motion(dt, 1.0)
     v, u0 = np.array([0.0, 12.0, 3.0, 7.5]), [12.0, 0.0, 3.0, 1.0]
-    counts = {_substeps(PK, uu, vv, dt, nsub) for uu, vv in zip(u0, v)}
+    counts = {_substeps(pk, uu, vv, dt, nsub) for uu, vv in zip(u0, v)}
     assert (len(counts) == 1) == (dt == 5e-4)  # both paths of spencer_advance are exercised
-    got = _advance_all(spencer_advance, x, xd, v, dt, nsub, u0)
-    want = _advance_all(_one_by_one, x, xd, v, dt, nsub, u0)
+    got = _advance_all(spencer_advance, x, xd, v, dt, nsub, u0, pk)
+    want = _advance_all(_one_by_one, x, xd, v, dt, nsub, u0, pk)
     assert np.array_equal(got, want)
     assert np.ptp(got[:, 1], axis=0).min() > 1e-3  # z swept a real hysteresis in every damper
+
+
+def test_gamma_zero_holds_z_at_its_fixed_point():
+    """With γ = 0, z = ±√(A/β) is a fixed point of Eq. 11 in either direction (A − β·z² = 0): a
+    damper saturated by a negative stroke stays there through a fast positive one (this divided
+    0 by 0 before)."""
+    pk = pack_params(dataclasses.replace(P, gamma=0.0, beta=3e6))
+    a = math.sqrt(P.A / 3e6)
+    y, z, u = np.zeros(1), np.array([-a]), np.zeros(1)
+    spencer_advance(y, z, u, pk, np.zeros(1), np.ones(1), np.full(1, 0.005), np.ones(1), np.zeros(1), 5e-3, 1)
+    assert z[0] == -a and np.isfinite(y[0])
+    t, F, Z, _ = simulate(0.02, 40.0, 12.0, 1e-3, 10, 0.5, pk=pk)
+    assert np.all(np.isfinite(F)) and np.abs(Z).max() <= a * (1 + 1e-12)
 
 
 def test_each_damper_is_independent_of_the_others():

@@ -139,6 +139,8 @@ def _bw_map(z0: float, dr: float, A: float, bw: tuple) -> float:
             if rho <= rho0:
                 return s * (w + A * rho)
         elif bm > 0.0:
+            if w <= -am:  # z = −a is a fixed point of Eq. 11 (A = b·a²); |z| < a unless γ = 0
+                return s * w
             t = math.tanh(km * rho)
             wn = am * (w + am * t) / (am + w * t)
             if wn <= 0.0:
