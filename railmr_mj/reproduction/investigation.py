@@ -472,6 +472,7 @@ def equivalent_damping(params: Params, rate_amplitudes: np.ndarray, frequency: f
     volts = np.r_[np.zeros(m), np.full(m, vmax)]
     d.reset(x=np.zeros(2 * m), u=volts)
     phase = om * t
+    # math.sin/cos, as the step-by-step loop this replaced: numpy's may be vectorised (SIMD) and round differently.
     X = amp * np.array([math.sin(p) for p in phase])[:, None]
     V = amp * om * np.array([math.cos(p) for p in phase])[:, None]
     F = d.replay(X, V, volts, dt) - d.rest_force
