@@ -39,7 +39,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["PACKAGES", "BASE_VARIABLE", "kernel_sources", "source_hash", "cache_base", "configure"]
+__all__ = ["PACKAGES", "BASE_VARIABLE", "kernel_sources", "source_hash", "cache_base", "configure",
+           "warm_marker", "is_warm", "mark_warm"]
 
 PACKAGES = ("railmr_mj", "controllers")
 _USES_NUMBA = re.compile(rb"^\s*(from numba\b|import numba\b)", re.MULTILINE)
@@ -135,3 +136,25 @@ def configure() -> Path:
         config.CACHE_DIR = str(folder)
     _CONFIGURED[:] = [folder]
     return folder
+
+
+def warm_marker() -> Path:
+    """The file ``railmr compile`` (``railmr_mj/apps/precompile.py``) leaves in the configured
+    cache folder once every kernel is compiled there. Its name hashes the kernel sources' paths
+    and modification times as well, because numba keys its cache on both: another checkout of
+    the same sources, or a touched file, compiles again and has no marker."""
+    h = hashlib.sha256()
+    for p in kernel_sources():
+        st = p.stat()
+        h.update(f"{p}\0{st.st_mtime_ns}\0{st.st_size}\0".encode())
+    return configure() / f"compiled-{h.hexdigest()[:16]}"
+
+
+def is_warm() -> bool:
+    """Whether this install's kernels were compiled into the cache (:func:`warm_marker`)."""
+    return warm_marker().exists()
+
+
+def mark_warm() -> None:
+    """Record that every kernel of this install is in the cache (:func:`warm_marker`)."""
+    warm_marker().touch()

@@ -3,7 +3,8 @@ tests/conftest.py loads after it has configured numba's cache).
 
 An artefact that several test files read (the quick reproduction, the paper vehicle's
 validation) is computed here through the command line as a user runs it, and never modified by
-the tests that read it.
+the tests that read it. Under pytest-xdist the first worker that asks computes it and the others
+read its copy (:func:`_once_per_run`): a session fixture is otherwise computed once per worker.
 """
 
 from __future__ import annotations
@@ -11,14 +12,41 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
+import pickle
 from pathlib import Path
-from typing import NamedTuple
+from typing import Callable, NamedTuple, TypeVar
 
 import pytest
 
 from railmr_mj.apps.cli import main
 from railmr_mj.reproduction import reproduce as reproduce_module
 from railmr_mj.reproduction.results import ReproductionResult
+
+try:
+    import fcntl
+except ImportError:  # not on Windows: there each worker computes its own copy
+    fcntl = None
+
+T = TypeVar("T")
+
+
+def _once_per_run(factory: pytest.TempPathFactory, name: str, compute: Callable[[Path], T]) -> T:
+    """``compute(folder)`` once per test run: alone, or by the first of the pytest-xdist workers
+    (under a lock in the run's shared temporary folder), the others unpickling its result."""
+    if not os.environ.get("PYTEST_XDIST_WORKER") or fcntl is None:
+        return compute(factory.mktemp(name))
+    shared = factory.getbasetemp().parent  # this run's folder, common to its workers
+    with open(shared / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        done = shared / f"{name}.pickle"
+        if done.exists():
+            return pickle.loads(done.read_bytes())
+        folder = shared / name
+        folder.mkdir()
+        value = compute(folder)
+        done.write_bytes(pickle.dumps(value))
+        return value
 
 
 class Reproduction(NamedTuple):
@@ -41,7 +69,10 @@ def quick_reproduction(tmp_path_factory) -> Reproduction:
     """``railmr reproduce --quick`` (MuJoCo engine, paper damper): the golden table3 test and
     the files, JSON shape, report and claims tests of tests/test_reproduce.py read this one run
     (each computed a reproduction of its own before)."""
-    out = tmp_path_factory.mktemp("reproduce_quick")
+    return _once_per_run(tmp_path_factory, "reproduce_quick", _quick_reproduction)
+
+
+def _quick_reproduction(out: Path) -> Reproduction:
     results: list[ReproductionResult] = []
 
     def kept(*args, **kwargs) -> ReproductionResult:
@@ -59,9 +90,13 @@ def quick_reproduction(tmp_path_factory) -> Reproduction:
 
 
 @pytest.fixture(scope="session")
-def paper_validation() -> Validation:
+def paper_validation(tmp_path_factory) -> Validation:
     """``railmr validate --json`` (paper vehicle, 20 s runs): read by the golden test and by the
     every-check test."""
+    return _once_per_run(tmp_path_factory, "validate", _paper_validation)
+
+
+def _paper_validation(_: Path) -> Validation:
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = main(["validate", "--json"])

@@ -3,6 +3,8 @@ the plugin tests/artefacts.py the expensive artefacts every test run computes on
 
 from __future__ import annotations
 
+import sys
+
 import pytest
 
 from railmr_mj import numba_cache
@@ -10,8 +12,21 @@ from railmr_mj.model.params import Params, default_params
 
 numba_cache.configure()  # before any test module imports a kernel (railmr_mj/numba_cache.py)
 
+from railmr_mj.apps import precompile  # noqa: E402 (after configure: it imports the kernels)
+
 # Loaded after this module, so after configure(): its imports reach the kernels.
 pytest_plugins = ("artefacts",)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """On a cold cache, compile every kernel once, on both cores, before pytest-xdist starts its
+    workers: otherwise each worker compiles all of them itself (about a minute each)."""
+    if hasattr(session.config, "workerinput") or numba_cache.is_warm():
+        return  # a worker (the controller did it), or nothing to do
+    print(f"\n{precompile.NOTICE}", file=sys.stderr, flush=True)
+    seconds = precompile.compile_kernels()
+    print(f"railmr: kernels compiled in {seconds:.0f} s", file=sys.stderr, flush=True)
 
 
 @pytest.fixture(scope="session")

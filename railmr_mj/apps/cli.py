@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from railmr_mj import numba_cache
 from railmr_mj._version import __version__
 from railmr_mj.analysis import comfort
 from railmr_mj.analysis.metrics import METRICS, metric_units, rms_group
 from railmr_mj.analysis.validate import format_report, validate
-from railmr_mj.apps import atomic_io, compare, signals, sweep, viewer
+from railmr_mj.apps import atomic_io, compare, precompile, signals, sweep, viewer
 from railmr_mj.apps.comfort_table import comfort_table
 from railmr_mj.apps.export import add_export, export_run
 from railmr_mj.apps.folder_lock import folder_lock
@@ -310,6 +311,25 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0 if result["passed"] else 1
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    if numba_cache.is_warm() and not args.force:
+        print(f"railmr: kernels already compiled in {numba_cache.configure()}")
+        return 0
+    print(f"railmr: compiling kernels into {numba_cache.configure()}, once per install "
+          "(~60 s on 2 cores)", file=sys.stderr, flush=True)
+    seconds = precompile.compile_kernels(
+        args.jobs, progress=lambda line: print(f"  {line}", file=sys.stderr, flush=True),
+        force=True)
+    print(f"railmr: kernels compiled in {seconds:.0f} s")
+    return 0
+
+
+# Commands that simulate, so compile the kernels on a cold cache (precompile.first_use_notice).
+SIMULATING_COMMANDS = frozenset({"run", "sweep", "compare", "validate", "reproduce", "damper-demo"})
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="railmr", description=__doc__)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -385,6 +405,15 @@ def build_parser() -> argparse.ArgumentParser:
     add_damper(p)
     add_vehicle(p)
     p.set_defaults(func=cmd_damper_demo)
+
+    p = sub.add_parser("compile", help="compile every kernel into numba's cache ahead of first use",
+                       description="Runs each mode for a fraction of a second on each engine, so "
+                                   "that the first real run does not spend about a minute compiling "
+                                   "(make runs it after installing). Skipped when already done.")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="processes compiling at once (default: up to 2)")
+    p.add_argument("--force", action="store_true", help="compile even if the cache is warm")
+    p.set_defaults(func=cmd_compile)
     return parser
 
 
@@ -414,6 +443,8 @@ def _error(message: object, code: int) -> int:
 def _dispatch(args: argparse.Namespace) -> int:
     """Run the subcommand; every failure becomes one line on stderr and an exit code."""
     try:
+        if args.command in SIMULATING_COMMANDS:
+            precompile.first_use_notice()
         return args.func(args)
     except (ParamsError, TrackError, UsageError, ValueError) as exc:
         return _error(exc, EXIT_BAD_INPUT)

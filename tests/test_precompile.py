@@ -1,0 +1,51 @@
+"""``railmr compile``: which runs compile the kernels, the warm marker, the first-use notice."""
+
+from __future__ import annotations
+
+import pytest
+
+from controllers.registry import MODES
+from railmr_mj import numba_cache
+from railmr_mj.apps import cli, precompile
+from railmr_mj.sim.engines import ENGINES
+
+
+def test_warm_runs_cover_every_mode_on_every_engine_and_the_port_and_batch_paths():
+    runs = precompile.warm_runs(list(MODES), list(ENGINES))
+    plain = {(r.engine, r.mode) for r in runs if not (r.port or r.batch)}
+    assert plain == {(e, m) for e in ENGINES for m in MODES}
+    assert len(runs) == len(set(runs))
+    controlled = {m for m, entry in MODES.items() if entry.factory is not None}
+    assert {r.mode for r in runs if r.port} == controlled and "passive" not in controlled
+    assert [r for r in runs if r.batch] == [precompile.WarmRun("analytic", "passive", batch=True)]
+    # The two slowest families go first, on different processes: not one after the other.
+    assert [r.mode for r in runs[:2]] == ["semiactive", "skyhook"]
+
+
+def test_warm_marker_names_the_sources_modification_times(tmp_path, monkeypatch):
+    kernel = tmp_path / "kernel.py"
+    kernel.write_text("import numba\n")
+    monkeypatch.setattr(numba_cache, "kernel_sources", lambda: [kernel])
+    monkeypatch.setattr(numba_cache, "configure", lambda: tmp_path)
+    assert not numba_cache.is_warm()
+    numba_cache.mark_warm()
+    assert numba_cache.is_warm() and numba_cache.warm_marker().parent == tmp_path
+    kernel.write_text("import numba  # edited\n")  # numba would compile it again: so do we
+    assert not numba_cache.is_warm()
+
+
+def test_a_cold_cache_is_announced_in_one_line_before_a_simulating_command(monkeypatch, capsys):
+    monkeypatch.setattr(numba_cache, "is_warm", lambda: False)
+    assert cli.main(["run", "--mode", "passive", "--duration", "0.3", "--settle", "0.1"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [precompile.NOTICE]
+    assert cli.main(["matrices"]) == 0  # compiles nothing: says nothing
+    assert capsys.readouterr().err == ""
+
+
+def test_compile_on_a_warm_cache_does_nothing(monkeypatch, capsys):
+    monkeypatch.setattr(numba_cache, "is_warm", lambda: True)
+    monkeypatch.setattr(precompile, "compile_kernels", pytest.fail)
+    assert cli.main(["compile"]) == 0
+    assert "already compiled" in capsys.readouterr().out
+    assert cli.main(["compile", "--jobs", "0"]) == 2
