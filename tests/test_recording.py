@@ -21,6 +21,7 @@ from railmr_mj.apps.recording import (  # noqa: E402
     record,
     record_comparison,
     scene_entities,
+    summary_entities,
     time_series_entities,
 )
 from railmr_mj.manifest import manifest  # noqa: E402
@@ -92,13 +93,16 @@ def test_recording_has_every_entity_and_full_rate_series(passive_on):
 def test_recording_holds_exactly_the_listed_entities(passive_on):
     """Nothing temporal beyond the two lists; every temporal entity has its static style, and
     the static-only entities are the documented ones."""
-    params, _, path = passive_on
+    params, res, path = passive_on
     temporal, static, _ = _read(path)
     listed = {f"/{e}" for e in time_series_entities() + scene_entities(params)}
-    assert set(temporal) == listed
-    static_only = {"/", "/__properties", "/description", "/details", "/car_body/passenger_points"}
+    summary = {f"/{e}" for e in summary_entities()}  # the running Wb RMS, from the settle time
+    assert set(temporal) == listed | summary
+    assert all(temporal[e] == len(res.t) - res.window(0.5).start for e in summary)  # 1 s run: t ≥ 0.5 s
+    static_only = {"/", "/__properties", "/description", "/details", "/car_body/passenger_points",
+                   "/summary/metrics"}
     static_only |= {f"/hysteresis/{d}/{leaf}" for d in DAMPERS for leaf in ("loop", "axes", "axes/labels")}
-    assert set(static) == listed | static_only
+    assert set(static) == listed | summary | static_only
 
 
 def _blueprint(path):
@@ -144,8 +148,10 @@ def test_blueprint_views_show_logged_entities(passive_on):
     every logged series and 3D entity is shown by some view."""
     params, _, path = passive_on
     logged, views, kinds = _logged_and_views(path)
-    # close-up and whole vehicle; About and Details; one plot per quantity (layout.py)
-    assert kinds == ["2D"] * 4 + ["3D"] * 2 + ["TextDocument"] * 2 + ["TimeSeries"] * 35
+    # Summary: the whole vehicle, the metrics table, Wb and its running RMS at 5 locations (no
+    # C_Cz in 1 s). Mechanism: close-up and vehicle from ahead; About and Details; one plot per
+    # quantity (layout.py).
+    assert kinds == ["2D"] * 4 + ["3D"] * 3 + ["TextDocument"] * 3 + ["TimeSeries"] * (35 + 10)
     assert not any("cc_z" in r for _, _, rules in views for r in rules)  # no C_Cz in 1 s
     for kind, origin, rules in views:
         for rule in rules:
@@ -153,9 +159,9 @@ def test_blueprint_views_show_logged_entities(passive_on):
             assert any(_matches(rule, origin, e) for e in logged), (kind, origin, rule)
     shown = {e for e in logged for kind, origin, rules in views
              if any(_matches(r, origin, e) for r in rules)}
-    for ent in time_series_entities() + scene_entities(params):
+    for ent in time_series_entities() + scene_entities(params) + summary_entities():
         assert f"/{ent}" in shown, ent
-    assert "/description" in shown and "/hysteresis/tl/loop" in shown
+    assert {"/description", "/hysteresis/tl/loop", "/summary/metrics"} <= shown
 
 
 def test_comfort_series_are_the_weighted_accelerations_and_c_cz(tmp_path):
@@ -170,9 +176,10 @@ def test_comfort_series_are_the_weighted_accelerations_and_c_cz(tmp_path):
     for ent in comfort_entities():
         assert temporal[f"/{ent}"] == len(res.t) - window + 1, ent
     views = _blueprint_views(path)
-    assert sum(kind == "TimeSeries" for kind, _, _ in views) == 35
+    assert sum(kind == "TimeSeries" for kind, _, _ in views) == 35 + 15  # the summary's C_Cz(t) too
     cc_views = [rules for _, _, rules in views if any("cc_z" in r for r in rules)]
-    assert len(cc_views) == 5 and all(len(rules) == 2 for rules in cc_views)  # with its Wb line
+    # the mechanism's comfort cells with their Wb line; the summary's C_Cz(t) plots alone
+    assert sorted(len(rules) for rules in cc_views) == [1] * 5 + [2] * 5
     got = {}
     for chunk in RrdReader(path).stream():
         if chunk.entity_path in ("/comfort/rr/wb", "/comfort/rr/cc_z") and not chunk.is_static:
@@ -256,9 +263,10 @@ def test_blueprint_fixes_grids_panels_and_cameras(passive_on):
         assert bp[panel]["PanelBlueprint:state"] == [2]  # Collapsed
     assert bp["/time_panel"]["TimePanelBlueprint:state"] == [2]  # the compact bar
     series = [v for e, v in bp.items() if v.get("ViewBlueprint:class_identifier") == ["TimeSeries"]]
-    assert all(v["PlotLegend:visible"] == [False] for v in series)
+    legends = [v["PlotLegend:visible"] == [True] for v in series]
+    assert legends.count(True) == 10 and legends.count(False) == 35  # legends on in the summary only
     targets = sorted(v["EyeControls3D:look_target"][0][0] for v in bp.values() if "EyeControls3D:look_target" in v)
-    assert targets == [0.0, pytest.approx(params.vehicle.l + 1.0)]  # the leading truck's x
+    assert targets == [0.0, 0.0, pytest.approx(params.vehicle.l + 1.0)]  # the whole car twice, the leading truck
 
 
 @pytest.fixture(scope="module")
@@ -276,7 +284,8 @@ def test_comparison_holds_every_run_under_its_name(comparison):
     n = len(next(iter(runs.values())).t)
     frames = len(frame_indices(n, runs["semiactive"].dt, 25.0))
     listed = set()
-    for name in runs:
+    for i, name in enumerate(runs):
+        listed |= {f"/{name}/{e}" for e in summary_entities(reference=i == 0)}
         for ent in time_series_entities():
             assert temporal[f"/{name}/{ent}"] == n, (name, ent)
         for ent in scene_entities(params):
@@ -284,7 +293,7 @@ def test_comparison_holds_every_run_under_its_name(comparison):
         listed |= {f"/{name}/{e}" for e in time_series_entities() + scene_entities(params)}
         assert static[f"/{name}/details"] == 1 and static[f"/{name}/hysteresis/lr/loop"] == 1
     assert set(temporal) == listed  # nothing at the root but the documents
-    assert static["/description"] == 1 and "/details" not in static
+    assert static["/description"] == 1 and static["/summary/metrics"] == 1 and "/details" not in static
 
 
 def test_comparison_values_and_colours_are_each_runs(comparison):
@@ -313,14 +322,18 @@ def test_comparison_blueprint_overlays_the_runs(comparison):
     """One 3D close-up per run side by side; every plot and loop has one line per run."""
     _, runs, path = comparison
     logged, views, kinds = _logged_and_views(path)
-    assert kinds == ["2D"] * 4 + ["3D"] * 2 + ["TextDocument"] * 3 + ["TimeSeries"] * 35
+    # the summary adds a whole-vehicle view per run, the metrics table and, at each of the 5
+    # locations, Wb, its difference to the first run and its running RMS
+    assert kinds == ["2D"] * 4 + ["3D"] * 4 + ["TextDocument"] * 4 + ["TimeSeries"] * (35 + 15)
     for kind, origin, rules in views:
         assert all(any(_matches(r, origin, e) for e in logged) for r in rules), (kind, origin, rules)
-        if kind in ("TimeSeries", "2D"):
+        if kind in ("TimeSeries", "2D") and not any("wb_difference" in r for r in rules):
             for name in runs:
                 assert any(r.startswith(f"+ /{name}/") for r in rules), (kind, rules)
     scenes = sorted(origin for kind, origin, _ in views if kind == "3D")
-    assert scenes == ["/passive-on", "/semiactive"]
+    assert scenes == ["/passive-on", "/passive-on", "/semiactive", "/semiactive"]
+    differences = [rules for _, _, rules in views if any("wb_difference" in r for r in rules)]
+    assert len(differences) == 5 and all(r == [r[0]] and r[0].startswith("+ /semiactive/") for r in differences)
 
 
 def test_comparison_rejects_bad_runs(comparison, tmp_path):

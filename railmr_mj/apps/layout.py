@@ -1,6 +1,8 @@
 """The Rerun blueprints of the recordings: what a reviewer sees when the file opens.
 
-Laid out for a 1600×1000 or 1920×1080 window (checked with ``railmr view --screenshot``):
+Laid out for a 1600×1000 or 1920×1080 window (checked with ``railmr view --screenshot``), in
+two tabs: the summary (:mod:`railmr_mj.apps.summary_view`: the result first, the tab that
+opens) and the mechanism, whose layout is:
 
 - left: a 3D close-up of the leading truck and the car end (motions exaggerated, so the
   suspension's work shows), under it the whole vehicle and a short "About" text;
@@ -24,11 +26,12 @@ from typing import Sequence
 import rerun.blueprint as rrb
 
 from railmr_mj.analysis import comfort
+from railmr_mj.apps.summary_view import SummaryPlan, summary_tab, whole_car_eye
 from railmr_mj.model.params import Params
 from railmr_mj.vocabulary import DAMPERS, PASSENGER_POINTS, TIMELINE, WHEELSET_NUMBERS
 
 __all__ = ["single_blueprint", "comparison_blueprint", "run_colors", "color_name", "Color", "SeriesColors",
-           "SERIES_COLORS", "DAMPER_NAMES", "close_up_eye", "whole_vehicle_eye", "scene_contents"]
+           "SERIES_COLORS", "DAMPER_NAMES", "close_up_eye", "whole_vehicle_eye", "scene_contents", "MECHANISM_NAME"]
 
 Color = tuple[int, int, int, int]
 _RUN_PALETTE: tuple[Color, ...] = ((80, 160, 255, 255), (255, 150, 40, 255), (90, 210, 120, 255),
@@ -205,30 +208,48 @@ def _right(prefixes: Sequence[str], run_key: str, continuous_comfort: bool) -> r
                         _hysteresis_row(prefixes), row_shares=[3, 4, 2])
 
 
-def single_blueprint(params: Params, exaggeration: float, continuous_comfort: bool = True) -> rrb.Blueprint:
-    """The layout of one run's recording (entities at the root).
+MECHANISM_NAME = "Mechanism: 3D, motions, dampers"
 
-    ``continuous_comfort``: the run has C_Cz(t) (False for runs shorter than its window)."""
+
+def _opening_on_summary(plan: SummaryPlan, scenes: Sequence[rrb.Spatial3DView],
+                        mechanism: rrb.Horizontal) -> rrb.Blueprint:
+    """The summary tab (open) and the mechanism tab after it."""
+    return rrb.Blueprint(rrb.Tabs(summary_tab(plan, scenes), mechanism, active_tab=0), *_panels())
+
+
+def _whole_car_scenes(plan: SummaryPlan, params: Params, ex: str) -> list[rrb.Spatial3DView]:
+    """One whole-vehicle view per run side by side, the camera further away the narrower they are."""
+    n = len(plan.runs)
+    distance = 0.7 if n == 1 else 0.5 * n  # the car body's length fits each view's width
+    return [_scene_view(f"Whole vehicle ({ex})" if n == 1 else f"{r.label} ({color_name(r.color)}): whole vehicle",
+                        r.prefix, whole_car_eye(params, distance)) for r in plan.runs]
+
+
+def single_blueprint(params: Params, exaggeration: float, plan: SummaryPlan) -> rrb.Blueprint:
+    """The layout of one run's recording (entities at the root): the summary tab of ``plan``
+    (:func:`railmr_mj.apps.summary_view.summary_tab`), then the mechanism tab."""
     ex = f"motions ×{exaggeration:g}"
     left = rrb.Vertical(
         _scene_view(f"Leading truck and car end ({ex})", "", close_up_eye(params)),
-        rrb.Horizontal(_scene_view(f"Whole vehicle ({ex})", "", whole_vehicle_eye(params)),
+        rrb.Horizontal(_scene_view(f"Vehicle from ahead ({ex})", "", whole_vehicle_eye(params)),
                        rrb.Tabs(rrb.TextDocumentView(name="About this recording", origin="/description"),
                                 rrb.TextDocumentView(name="Details", origin="/details")),
                        column_shares=[1, 1]),
         row_shares=[3, 2],
     )
-    return rrb.Blueprint(rrb.Horizontal(left, _right([""], "", continuous_comfort), column_shares=[1, 1]),
-                         *_panels())
+    mechanism = rrb.Horizontal(left, _right([""], "", plan.continuous_comfort), column_shares=[1, 1],
+                               name=MECHANISM_NAME)
+    return _opening_on_summary(plan, _whole_car_scenes(plan, params, ex), mechanism)
 
 
 def comparison_blueprint(runs: Sequence[str], params: Params, exaggeration: float,
-                         continuous_comfort: bool = True) -> rrb.Blueprint:
-    """The layout of several runs' recording (run ``r``'s entities under ``/r``).
+                         plan: SummaryPlan) -> rrb.Blueprint:
+    """The layout of several runs' recording (run ``r``'s entities under ``/r``): the summary
+    tab of ``plan``, then the mechanism tab.
 
-    Left: one close-up per run side by side, the "About" text under them; right: the plots of
-    :func:`single_blueprint` with one line per run (colours :func:`run_colors`, named in each
-    tab's name)."""
+    Mechanism, left: one close-up per run side by side, the "About" text under them; right:
+    the plots of :func:`single_blueprint` with one line per run (colours :func:`run_colors`,
+    named in each tab's name)."""
     colors = run_colors(runs)
     key = ", ".join(f"{r} {color_name(c)}" for r, c in colors.items())
     ex = f"motions ×{exaggeration:g}"
@@ -238,5 +259,6 @@ def comparison_blueprint(runs: Sequence[str], params: Params, exaggeration: floa
                      *[rrb.TextDocumentView(name=f"Details: {r}", origin=f"/{r}/details") for r in runs])
     left = rrb.Vertical(scenes, texts, row_shares=[3, 2])
     prefixes = [f"/{r}" for r in runs]
-    return rrb.Blueprint(rrb.Horizontal(left, _right(prefixes, key, continuous_comfort), column_shares=[1, 1]),
-                         *_panels())
+    mechanism = rrb.Horizontal(left, _right(prefixes, key, plan.continuous_comfort), column_shares=[1, 1],
+                               name=MECHANISM_NAME)
+    return _opening_on_summary(plan, _whole_car_scenes(plan, params, ex), mechanism)

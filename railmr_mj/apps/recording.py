@@ -61,9 +61,11 @@ from railmr_mj.apps.recording_entities import (
     comfort_entities,
     frame_indices,
     scene_entities,
+    summary_entities,
     time_series_entities,
 )
 from railmr_mj.apps.recording_kinematics import DAMPER_DRAW_OFFSET, track_plane
+from railmr_mj.apps.recording_metrics import RunMetrics, metrics_markdown, run_metrics, settle_time, worst_point
 from railmr_mj.apps.recording_log import (
     Drawing,
     RunStyle,
@@ -73,7 +75,9 @@ from railmr_mj.apps.recording_log import (
     markdown_doc,
     open_stream,
 )
+from railmr_mj.apps.recording_summary import log_summary_series
 from railmr_mj.apps.recording_text import SceneText, about, comparison_about, details
+from railmr_mj.apps.summary_view import METRICS_ENTITY, SummaryPlan, SummaryRun
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import TIMELINE
@@ -85,6 +89,7 @@ __all__ = [
     "time_series_entities",
     "scene_entities",
     "comfort_entities",
+    "summary_entities",
     "track_plane",
     "DEFAULT_FPS",
     "DEFAULT_EXAGGERATION",
@@ -137,6 +142,7 @@ def record(
            manifest: dict[str, Any] | None = None,
            recording_id: str | None = None,
            about_track: bool = True,
+           t_start: float | None = None,
            ) -> Path:
     """Write a Rerun recording (.rrd) of ``result``; returns the path.
 
@@ -165,16 +171,25 @@ def record(
         metres) does not carry the whole scene metres up and down; the suspension's work and
         the short-wave rail irregularities are what is magnified. False: exaggerate absolute
         motions about the design position.
+    t_start : float, optional
+        Settle time (s): the summary's metrics and running RMS start there. Default: the
+        run's (``result.spec.t_start``, as ``railmr run`` reports its metrics), else
+        :func:`railmr_mj.apps.recording_metrics.settle_time`.
     """
     _check(result)
     drawing = _drawing([result], exaggeration, fps, about_track)
     scene = _scene_text(drawing, result)
+    label = result.mode_name
+    metrics = run_metrics(result, label, t_start)
+    plan = _plan({label: result}, {label: ""}, [metrics])
     rec = open_stream(Path(path), application_id, recording_id)
-    rec.send_blueprint(single_blueprint(params, drawing.exaggeration, _has_continuous_comfort(result)))
+    rec.send_blueprint(single_blueprint(params, drawing.exaggeration, plan))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("description", markdown_doc(about(result, params, scene)), static=True)
     rec.log("details", markdown_doc(details(result, params, scene, drawing.scales, manifest)), static=True)
+    _log_metrics(rec, plan, [metrics])
     log_run(rec, result, params, drawing, RunStyle())
+    log_summary_series([rec], [result], [label], [plan.runs[0].color], metrics.t_start)
     rec.disconnect()
     return Path(path)
 
@@ -190,6 +205,7 @@ def record_comparison(
                       manifests: Mapping[str, dict[str, Any]] | None = None,
                       recording_id: str | None = None,
                       about_track: bool = True,
+                      t_start: float | None = None,
                       ) -> Path:
     """Write one Rerun recording of several runs on the same track, side by side; returns the path.
 
@@ -218,24 +234,44 @@ def record_comparison(
     first = results[runs[0]]
     scene = _scene_text(drawing, first)
     colors = run_colors(runs)
+    start = settle_time(first) if t_start is None else float(t_start)
+    metrics = {r: run_metrics(results[r], r, start) for r in runs}
+    plan = _plan(results, {r: f"/{r}" for r in runs}, list(metrics.values()))
     rec = open_stream(Path(path), application_id, recording_id)
-    rec.send_blueprint(comparison_blueprint(runs, params, drawing.exaggeration, _has_continuous_comfort(first)))
+    rec.send_blueprint(comparison_blueprint(runs, params, drawing.exaggeration, plan))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("description", markdown_doc(comparison_about(
-        results, params, scene, {r: color_name(c) for r, c in colors.items()})), static=True)
-    for name in runs:
-        under, res = UnderPrefix(rec, name), results[name]
+        results, params, scene, {r: color_name(c) for r, c in colors.items()}, metrics)), static=True)
+    _log_metrics(rec, plan, list(metrics.values()))
+    unders = [UnderPrefix(rec, name) for name in runs]
+    for under, name in zip(unders, runs):
+        res = results[name]
         man = None if manifests is None else manifests.get(name)
         under.log("details", markdown_doc(details(res, params, scene, drawing.scales, man)), static=True)
         log_run(under, res, params, drawing, RunStyle(name, colors[name]))
+    log_summary_series(unders, [results[r] for r in runs], runs, [colors[r] for r in runs], start)
     rec.disconnect()
     return Path(path)
+
+
+def _plan(results: Mapping[str, Result], prefixes: Mapping[str, str], metrics: Sequence[RunMetrics]) -> SummaryPlan:
+    """The summary of the runs (by label, in order): colours, settle time, the seat it opens on."""
+    colors = run_colors(list(results))
+    first = next(iter(results.values()))
+    return SummaryPlan(runs=tuple(SummaryRun(r, prefixes[r], colors[r]) for r in results),
+                       t_start=metrics[0].t_start, duration=float(first.t[-1]), focus=worst_point(metrics[0]),
+                       continuous_comfort=_has_continuous_comfort(first))
+
+
+def _log_metrics(rec: rr.RecordingStream, plan: SummaryPlan, metrics: Sequence[RunMetrics]) -> None:
+    names = {r.label: color_name(r.color) for r in plan.runs}
+    rec.log(METRICS_ENTITY, markdown_doc(metrics_markdown(metrics, names)), static=True)
 
 
 _RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
-_ROOT_NAMES = {"description", "details"}  # root entities of a comparison
+_ROOT_NAMES = {"description", "details", "summary"}  # root entities of a comparison
 
 
 def _check_comparison(results: Mapping[str, Result]) -> list[str]:

@@ -18,10 +18,13 @@ from railmr_mj.sim.mujoco.model import load_model
 from railmr_mj.vocabulary import DAMPERS, PASSENGER_POINTS, RAIL_INPUTS, TABLE3_KEYS, WHEELSET_NUMBERS
 
 __all__ = ["DEFAULT_FPS", "CAR_AXES", "RAIL_TAGS", "BODY_ENTITIES", "DAMPER_SERIES", "frame_indices",
-           "time_series_entities", "comfort_entities", "scene_entities"]
+           "time_series_entities", "comfort_entities", "summary_entities", "scene_entities", "RUNNING_RMS",
+           "DIFFERENCE"]
 
 DEFAULT_FPS = 50.0  # Hz, rate of the 3D scene (time series stay at the full engine rate)
 CAR_AXES = TABLE3_KEYS[:3]  # "vertical", "pitch", "roll": car-body coordinates q[0:3]
+RUNNING_RMS = "wb_running_rms"  # comfort/<location>/…: Wb RMS from the settle time to t
+DIFFERENCE = "wb_difference"  # comfort/<location>/…: Wb-weighted acceleration, run − first run
 RAIL_TAGS = tuple(name[1:] for name in RAIL_INPUTS)  # "1r", "1l", … "4l": Result.rails columns
 
 
@@ -66,6 +69,14 @@ def time_series_entities() -> list[str]:
 def comfort_entities() -> list[str]:
     """The continuous comfort C_Cz(t) series: one row per sample from the first full window."""
     return [f"comfort/{loc}/cc_z" for loc in comfort.LOCATIONS]
+
+
+def summary_entities(reference: bool = True) -> list[str]:
+    """The summary's own series of one run: the running Wb RMS (one row per sample from the
+    settle time on) and, but for the reference (first) run of a comparison, the difference of
+    its Wb-weighted acceleration to the reference's (one row per sample)."""
+    leaves = (RUNNING_RMS,) if reference else (RUNNING_RMS, DIFFERENCE)
+    return [f"comfort/{loc}/{leaf}" for leaf in leaves for loc in comfort.LOCATIONS]
 
 
 def scene_entities(params: Params | None = None) -> list[str]:

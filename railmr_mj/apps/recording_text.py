@@ -11,9 +11,8 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-import numpy as np
-
 from railmr_mj.analysis import comfort
+from railmr_mj.apps.recording_metrics import RunMetrics, metric_cell
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import DAMPERS
@@ -67,17 +66,22 @@ def about(result: Result, params: Params, scene: SceneText) -> str:
 
 
 def comparison_about(results: Mapping[str, Result], params: Params, scene: SceneText,
-                     colors: Mapping[str, str]) -> str:
-    """The text of a comparison: the runs, their line colours and one headline number each."""
+                     colors: Mapping[str, str], metrics: Mapping[str, RunMetrics]) -> str:
+    """The text of a comparison: the runs, their line colours and two headline numbers each,
+    from the settle time on (``metrics``: :func:`railmr_mj.apps.recording_metrics.run_metrics`)."""
     first = next(iter(results.values()))
+    t0 = next(iter(metrics.values())).t_start
     lines = [f"**Comparison on one track**: {_run_line(first, params)}", "",
-             "| run | line | mode, device, engine | RMS car-body vertical acceleration |",
-             "|---|---|---|---|"]
+             f"| run | line | mode, device, engine | car-body Wb RMS, t ≥ {t0:g} s | "
+             f"RMS car-body vertical acceleration, t ≥ {t0:g} s |",
+             "|---|---|---|---|---|"]
     for name, res in results.items():
-        rms = float(np.sqrt(np.mean(np.square(res.qdd[:, 0]))))
-        lines.append(f"| `{name}` | {colors[name]} | {run_title(res)} | {rms:.3g} m/s² |")
-    lines += ["", "(RMS over the whole recording, no settling time removed: `railmr run` reports the "
-              "metrics.)", ""]
+        m = metrics[name].metrics
+        lines.append(f"| `{name}` | {colors[name]} | {run_title(res)} | "
+                     f"{metric_cell(m[comfort.metric_name('car', 'wb_rms')])} m/s² | "
+                     f"{metric_cell(m['vertical'])} m/s² |")
+    lines += ["", f"(From t = {t0:g} s, the settle time, as `railmr run` reports them; every metric: "
+              "the *Summary* tab.)", ""]
     lines += _scene_lines(scene, first.dt)
     lines += ["", "Every plot has one line per run, in the colours above. Each run's series are under "
               "`/<run>/…`, with the entity names of a one-run recording; each run's *Details* tab "
