@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 
 import numpy as np
@@ -13,6 +14,7 @@ from rerun.chunk import RrdReader  # noqa: E402
 
 from controllers.registry import make_controller  # noqa: E402
 from railmr_mj.analysis import comfort, weighting  # noqa: E402
+from railmr_mj.apps import cli  # noqa: E402
 from railmr_mj.apps.layout import run_colors  # noqa: E402
 from railmr_mj.apps.recording import (  # noqa: E402
     TIMELINE,
@@ -24,6 +26,7 @@ from railmr_mj.apps.recording import (  # noqa: E402
     summary_entities,
     time_series_entities,
 )
+from railmr_mj.apps.recording_metrics import comfort_cell, metric_cell, run_metrics  # noqa: E402
 from railmr_mj.manifest import manifest  # noqa: E402
 from railmr_mj.model import track  # noqa: E402
 from railmr_mj.model.params import default_params  # noqa: E402
@@ -347,3 +350,154 @@ def test_comparison_rejects_bad_runs(comparison, tmp_path):
     with pytest.raises(ValueError, match="same track"):
         record_comparison({"a": runs["semiactive"], "b": res4}, params, tmp_path / "x.rrd")
     assert not (tmp_path / "x.rrd").exists()
+
+
+# ---- the summary tab -------------------------------------------------------------------------
+
+def _containers_and_views(path):
+    """({"container/<id>": fields}, {"view/<id>": fields}) of the file's blueprint."""
+    bp = _blueprint(path)
+    return ({e[1:]: v for e, v in bp.items() if e.startswith("/container/")},
+            {e[1:]: v for e, v in bp.items() if e.startswith("/view/")})
+
+
+def _root_tabs(containers):
+    inner = {c for v in containers.values() for c in v["ContainerBlueprint:contents"]}
+    (root,) = [c for c in containers if c not in inner]
+    return containers[root]
+
+
+def _views_under(key, containers, views):
+    """The views of container ``key`` and of the containers in it, in order."""
+    if key in views:
+        return [views[key]]
+    return [v for k in containers[key]["ContainerBlueprint:contents"] for v in _views_under(k, containers, views)]
+
+
+def test_summary_tab_opens_first_and_every_view_has_a_title(comparison):
+    """The root is two tabs, Summary (open) then Mechanism; the summary's plots are the car
+    body's column and one tab per passenger point (the highest Wb RMS open), a line per run named
+    and coloured after it; every view and tab has a title."""
+    params, runs, path = comparison
+    containers, views = _containers_and_views(path)
+    root = _root_tabs(containers)
+    summary, mechanism = root["ContainerBlueprint:contents"]
+    assert root["ContainerBlueprint:container_kind"] == [1] and root["ContainerBlueprint:active_tab"] == [summary]
+    assert containers[summary]["ContainerBlueprint:display_name"] == ["Summary: passive-on, semiactive"]
+    assert containers[mechanism]["ContainerBlueprint:display_name"] == ["Mechanism: 3D, motions, dampers"]
+    assert all(v.get("ViewBlueprint:display_name", [""])[0] for v in views.values())  # a title on every view
+    names = [v["ViewBlueprint:display_name"][0] for v in _views_under(summary, containers, views)]
+    assert names[:3] == ["Metrics from t = 0.5 s (as railmr run prints them)",
+                         "passive-on (blue): whole vehicle", "semiactive (orange): whole vehicle"]
+    assert names[3:6] == ["car body: Wb-weighted vertical acceleration (m/s²)",
+                          "car body: Wb-weighted, run − passive-on (m/s²)",
+                          "car body: running Wb RMS from t = 0.5 s (m/s²)"]
+    assert len(names) == 3 + 5 * 3 and len(set(names)) == len(names)
+    tabs = [c for c in containers.values() if c.get("ContainerBlueprint:display_name") == ["Passenger points"]]
+    (points,) = tabs
+    worst = max(("fr", "fl", "rr", "rl"),
+                key=lambda p: comfort.comfort_of(runs["passive-on"], 0.5)[p].wb_rms)
+    assert containers[points["ContainerBlueprint:active_tab"][0]]["ContainerBlueprint:display_name"] == [
+        f"Passenger {worst}"]
+    # The Wb lines are the comfort series, named after the run and in its colour in the summary.
+    colors = run_colors(list(runs))
+    (wb_view,) = [v for v in views.values()
+                  if v["ViewBlueprint:display_name"] == ["car body: Wb-weighted vertical acceleration (m/s²)"]]
+    assert wb_view["ViewContents:query"] == ["+ /passive-on/comfort/car/wb", "+ /semiactive/comfort/car/wb"]
+    view_id = next(k for k, v in views.items() if v is wb_view)
+    overrides = _overrides(path, view_id)
+    assert set(overrides) == {f"/{name}/comfort/car/wb" for name in runs}
+    for name in runs:
+        r, g, b, a = colors[name]
+        assert overrides[f"/{name}/comfort/car/wb"] == ([name], [(r << 24) | (g << 16) | (b << 8) | a])
+
+
+def _overrides(path, view_id):
+    """{entity: (SeriesLines names, colours)} of the overrides of view ``view/<id>``."""
+    reader = RrdReader(path)
+    (store,) = reader.blueprints()
+    out = {}
+    for chunk in reader.stream(store=store):
+        ent, batch = chunk.entity_path, chunk.to_record_batch()
+        if ent.startswith(f"/{view_id}/ViewContents/overrides/") and "SeriesLines:names" in batch.schema.names:
+            target = "/" + ent.split("/overrides/")[1].split("/visualizers")[0]
+            out[target] = (batch.column("SeriesLines:names").to_pylist()[0],
+                           batch.column("SeriesLines:colors").to_pylist()[0])
+    return out
+
+
+def _values(path, ent):
+    """The scalars of a temporal series, in time order, and its first time (s)."""
+    batches = [c.to_record_batch() for c in RrdReader(path).stream() if c.entity_path == ent and not c.is_static]
+    table = pa.Table.from_batches(batches).sort_by(TIMELINE)
+    t0 = table.column(TIMELINE).combine_chunks()[0].value * 1e-9  # durations in nanoseconds
+    return np.array(table.column("Scalars:scalars").combine_chunks().flatten().to_pylist(), dtype=float), t0
+
+
+def test_summary_series_are_the_difference_and_the_running_rms(comparison):
+    """wb_difference is the run's Wb-weighted acceleration minus the first run's; the running
+    RMS starts at the settle time and ends at the wb_rms of the metrics."""
+    _, runs, path = comparison
+    wb = {n: weighting.apply("Wb", r.passenger[:, 1], r.dt) for n, r in runs.items()}
+    diff, t0 = _values(path, "/semiactive/comfort/fl/wb_difference")
+    np.testing.assert_array_equal(diff, wb["semiactive"] - wb["passive-on"])
+    assert t0 == 0.0
+    for name, res in runs.items():
+        rms, t0 = _values(path, f"/{name}/comfort/fl/wb_running_rms")
+        assert t0 == pytest.approx(0.5) and rms.size == len(res.t) - res.window(0.5).start
+        assert rms[-1] == pytest.approx(res.metrics(0.5)["comfort.fl.wb_rms"], rel=1e-12)
+        np.testing.assert_allclose(rms[99], np.sqrt(np.mean(wb[name][res.window(0.5)][:100] ** 2)), rtol=1e-12)
+
+
+def _document(path, ent):
+    (text,) = [c.to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+               for c in RrdReader(path).stream() if c.entity_path == ent]
+    return text
+
+
+def _table_cells(text):
+    """{row name: [cells after the unit]} of the Markdown tables of ``text``."""
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines() if line.startswith("| ")]
+    return {r[0]: r[2:] for r in rows}
+
+
+def test_metrics_table_is_what_run_reports(tmp_path, capsys):
+    """The summary's table holds the numbers ``railmr run`` prints (from the settle time), as it
+    prints them; the recording and the command evaluate them with the same functions."""
+    path = tmp_path / "run.rrd"
+    assert cli.main(["run", "--mode", "passive-on", "--duration", "1.5", "--settle", "0.4", "--json",
+                     "--rerun", str(path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["metrics_from_s"] == 0.4
+    text = _document(path, "/summary/metrics")
+    assert "t ≥ 0.4 s" in text
+    cells = _table_cells(text)
+    for key, value in report["metrics"].items():
+        if key.startswith("comfort."):
+            _, loc, index = key.split(".")
+            assert cells[f"{loc} {index}"] == [comfort_cell(report["comfort"][loc][index])], key
+        else:
+            assert cells[key] == [metric_cell(float("nan") if value is None else value)], key
+    assert float(cells["car wb_rms"][0]) == pytest.approx(report["comfort"]["car"]["wb_rms"], rel=1e-3)
+    # The numbers themselves, not only their print: run_metrics is railmr run's report.
+    spec = cli.runspec_from_args(cli.build_parser().parse_args(
+        ["run", "--mode", "passive-on", "--duration", "1.5", "--settle", "0.4"]), mode="passive-on")
+    params = spec.load_params()
+    res = simulate(spec.scenario(params), engine=spec.engine)
+    res.spec = spec.resolved(params)
+    mine, run = run_metrics(res, "passive-on"), cli.run_report(spec, res, params)
+    assert mine.t_start == run["metrics_from_s"] == 0.4
+    assert mine.metrics.keys() == run["metrics"].keys()
+    np.testing.assert_array_equal(list(mine.metrics.values()), list(run["metrics"].values()))
+    assert mine.comfort == run["comfort"] and mine.notes == run["comfort_notes"]
+
+
+def test_comparison_about_gives_the_metrics_from_the_settle_time(comparison):
+    """The About table's numbers are the summary's (from the settle time), not the whole run's."""
+    _, runs, path = comparison
+    cells = _table_cells(_document(path, "/description"))
+    for name, res in runs.items():
+        m = res.metrics(0.5)
+        assert cells[f"`{name}`"][-2:] == [f"{m['comfort.car.wb_rms']:.4e} m/s²", f"{m['vertical']:.4e} m/s²"]
+        whole = np.sqrt(np.mean(res.qdd[:, 0] ** 2))
+        assert f"{whole:.4e}" not in cells[f"`{name}`"][-1]

@@ -44,8 +44,22 @@ def _vehicle_pixels(region: np.ndarray) -> dict[str, int]:
             "red": int(((r > 120) & (r - np.maximum(g, b) > 70)).sum())}
 
 
+def _bright(region: np.ndarray) -> int:
+    """Pixels of text (near white on the dark background)."""
+    return int((region.min(axis=2) > 180).sum())
+
+
+def _run_line(region: np.ndarray) -> int:
+    """Pixels of the first run's line colour (blue, layout.run_colors)."""
+    r, g, b = region[..., 0], region[..., 1], region[..., 2]
+    return int(((abs(r - 80) < 30) & (abs(g - 160) < 30) & (b > 220)).sum())
+
+
 @needs_renderer
-def test_view_screenshot_shows_the_layout_and_the_vehicle(rrd, tmp_path, capsys):
+def test_view_screenshot_opens_on_the_summary(rrd, tmp_path, capsys):
+    """The file opens on the summary tab (summary_view.summary_tab): the metrics table top left
+    (text, no 3D), the whole vehicle under it with the car body inside the view, and the
+    Wb plots on the right in the run's colour."""
     out = tmp_path / "shot.png"
     code = cli.main(["view", str(rrd), "--screenshot", str(out), "--time", "0.5", "--size", "1600x1000"])
     assert code == 0
@@ -53,14 +67,16 @@ def test_view_screenshot_shows_the_layout_and_the_vehicle(rrd, tmp_path, capsys)
     img = _pixels(out)
     assert img.shape == (1000, 1600, 3)
     assert img.std() > 15 and len(np.unique(img.reshape(-1, 3), axis=0)) > 500  # not blank
-    # The 3D close-up fills the top of the left half (layout.single_blueprint): the vehicle's
-    # springs and dampers are there, and the region is not one colour.
-    scene = img[60:500, 10:780]
+    table = img[60:600, 10:620]  # the metrics table, where the mechanism tab has its 3D close-up
+    assert _bright(table) > 2000 and sum(_vehicle_pixels(table).values()) < 20
+    scene = img[640:960, 0:640]  # the whole vehicle: its springs and dampers are there
     found = _vehicle_pixels(scene)
-    assert all(n > 100 for n in found.values()), found
-    assert scene.std() > 20
-    # The right half holds plots: coloured lines on a dark background.
-    assert img[60:900, 820:].std() > 10
+    assert all(n > 40 for n in found.values()), found
+    grey = (scene.min(axis=2) > 70) & (np.ptp(scene, axis=2) < 40)  # the car body's faces
+    columns = np.nonzero(grey.sum(axis=0) > 15)[0]
+    assert columns.size > 200 and columns.min() > 20 and columns.max() < 620  # inside the view
+    plots = img[60:960, 650:]
+    assert _run_line(plots) > 500 and _bright(plots) > 1000  # lines, titles and legends
 
 
 @needs_renderer

@@ -79,10 +79,11 @@ def close_up_eye(params: Params, distance: float = 1.0) -> rrb.EyeControls3D:
 
 
 def whole_vehicle_eye(params: Params) -> rrb.EyeControls3D:
-    """Camera on the whole vehicle, from ahead on the right and above."""
+    """Camera on the whole vehicle, from ahead on the right and above, the whole car body in a
+    square view (at 1.0 car length its rear end left the view)."""
     g = params.geometry
     target = (0.0, 0.0, 0.6 * g.car_height)
-    dist = g.car_length  # from ahead on the right: foreshortened, so it fits a square view
+    dist = 1.25 * g.car_length  # from ahead on the right: foreshortened, so it fits a square view
     return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, look_target=target,
                              position=(0.55 * dist, -0.85 * dist, 0.3 * dist), eye_up=(0.0, 0.0, 1.0))
 

@@ -65,7 +65,6 @@ from railmr_mj.apps.recording_entities import (
     time_series_entities,
 )
 from railmr_mj.apps.recording_kinematics import DAMPER_DRAW_OFFSET, track_plane
-from railmr_mj.apps.recording_metrics import RunMetrics, metrics_markdown, run_metrics, settle_time, worst_point
 from railmr_mj.apps.recording_log import (
     Drawing,
     RunStyle,
@@ -74,6 +73,13 @@ from railmr_mj.apps.recording_log import (
     log_run,
     markdown_doc,
     open_stream,
+)
+from railmr_mj.apps.recording_metrics import (
+    RunMetrics,
+    metrics_markdown,
+    run_metrics,
+    settle_time,
+    worst_point,
 )
 from railmr_mj.apps.recording_summary import log_summary_series
 from railmr_mj.apps.recording_text import SceneText, about, comparison_about, details
