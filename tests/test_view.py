@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("rerun")
 from PIL import Image  # noqa: E402
 
-from railmr_mj.apps import cli, viewer  # noqa: E402
+from railmr_mj.apps import cli, png_title, viewer  # noqa: E402
 from railmr_mj.apps.recording import record  # noqa: E402
 from railmr_mj.model import track  # noqa: E402
 from railmr_mj.model.params import default_params  # noqa: E402
@@ -85,8 +85,11 @@ def test_view_of_one_view_saves_only_that_view(rrd, tmp_path):
                             view="Leading truck")
     size = viewer.png_size(out)
     assert 1000 < size.width <= 1280 and 500 < size.height < 720  # the maximised view, without the viewer's panels
-    found = _vehicle_pixels(_pixels(out))
+    img = _pixels(out)
+    found = _vehicle_pixels(img[png_title.TITLE_HEIGHT:])
     assert all(n > 300 for n in found.values()), found
+    strip = img[:png_title.TITLE_HEIGHT]  # the view's name on a strip above it (Rerun saves none)
+    assert _bright(strip) > 200 and sum(_vehicle_pixels(strip).values()) == 0
 
 
 def test_view_bad_input_exit_2(tmp_path, capsys):
@@ -119,3 +122,12 @@ def test_parse_size_and_png_size(tmp_path):
     assert viewer.png_size(tmp_path / "a.png") == viewer.Size(321, 245)
     with pytest.raises(ValueError, match="not a PNG"):
         viewer.png_size(__file__)
+
+
+def test_add_title_puts_the_name_above_the_image(tmp_path):
+    Image.new("RGB", (321, 245), (0, 0, 200)).save(tmp_path / "v.png")
+    png_title.add_title(tmp_path / "v.png", "car body: running Wb RMS (m/s²)")
+    assert viewer.png_size(tmp_path / "v.png") == viewer.Size(321, 245 + png_title.TITLE_HEIGHT)
+    img = _pixels(tmp_path / "v.png")
+    assert _bright(img[:png_title.TITLE_HEIGHT]) > 100  # the text
+    assert (img[png_title.TITLE_HEIGHT:] == (0, 0, 200)).all()  # the image under it, unchanged

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from railmr_mj.apps.png_title import add_title
 from railmr_mj.vocabulary import TIMELINE
 
 __all__ = ["ViewerError", "RendererUnavailable", "Size", "parse_size", "viewer_binary",
@@ -121,7 +122,8 @@ def screenshot(rrd: str | Path, out: str | Path, *, time: float | None = None,
         Window size in pixels.
     view : str, optional
         Name of one view (exact, or a case-insensitive part of exactly one view's name): it is
-        maximised and only it is saved (a view in a closed tab, too).
+        maximised and only it is saved (a view in a closed tab, too), with its name on a title
+        strip above it (Rerun saves a view without its title bar).
     """
     rrd, out = _existing(rrd), Path(out).resolve()
     if time is not None and not (math.isfinite(time) and time >= 0):
@@ -136,7 +138,7 @@ def screenshot(rrd: str | Path, out: str | Path, *, time: float | None = None,
         proc = _start_headless(rrd, size, port, runtime)
         try:
             client = _connect(proc, port, runtime)
-            view_id = None if view is None else _maximize(client, view)
+            view_id, title = (None, None) if view is None else _maximize(client, view)
             # paused, so the frame does not move on while it is saved
             client.set_time(TIMELINE, duration=_end_time(client) if time is None else float(time),
                             play_state="paused")
@@ -146,6 +148,8 @@ def screenshot(rrd: str | Path, out: str | Path, *, time: float | None = None,
             _stop(proc)
     if not out.is_file():
         raise ViewerError(f"the viewer wrote no screenshot to {out}")
+    if title is not None:
+        add_title(out, title)
     return out
 
 
@@ -219,9 +223,10 @@ def _end_time(client: Any) -> float:
     return ends[0] * 1e-9  # the viewer reports durations in nanoseconds
 
 
-def _maximize(client: Any, name: str) -> str:
+def _maximize(client: Any, name: str) -> tuple[str, str]:
     """Maximise the view called ``name`` (exact, else a unique case-insensitive part): a view in
-    a tab that is not open is not drawn, and only drawn views can be saved. Returns its id."""
+    a tab that is not open is not drawn, and only drawn views can be saved. Returns its id and
+    its full name."""
     views = client.get_state().views
     exact = [v for v in views if v.name == name]
     found = exact or [v for v in views if name.lower() in v.name.lower()]
@@ -233,7 +238,7 @@ def _maximize(client: Any, name: str) -> str:
     viewport = bp.blueprint.setdefault("/viewport", {}).setdefault("ViewportBlueprint", {})
     viewport["maximized"] = found[0].view_id
     client.set_blueprint(bp.blueprint, store_id=bp.store_id)
-    return found[0].view_id
+    return found[0].view_id, found[0].name
 
 
 def _stop(proc: subprocess.Popen) -> None:
