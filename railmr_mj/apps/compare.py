@@ -133,7 +133,7 @@ def record_comparisons(spec: CompareSpec, summary: CompareSummary, out: str | Pa
         params = picked["passive-on"].runspec().load_params()
         speed = "V" if r.condition.speed_kmh is None else f"{r.condition.speed_kmh:g}kmh"
         path = Path(rerun_dir) / f"{r.condition.track}_{speed}_seed{seed}.rrd"
-        paths.append(record_comparison(results, params, path))
+        paths.append(record_comparison(results, params, path, t_start=spec_run.t_start))  # compare's --settle
     return paths
 
 
