@@ -30,18 +30,26 @@ What the file holds (timeline ``sim_time``, a duration in seconds):
   whole run), ``hysteresis/<d>/now`` (the present point, at ``fps``) and
   ``hysteresis/<d>/axes``: x = δ̇ / (max |δ̇|), y = −F / (max |F|) (2D views point y down, so
   positive force is drawn up); the two scales are in the axis labels.
+- The summary's series (:mod:`railmr_mj.apps.recording_summary`):
+  ``comfort/<location>/wb_running_rms``, the Wb RMS from the settle time to t, and in a
+  comparison, for every run after the first, ``comfort/<location>/wb_difference`` (its
+  Wb-weighted acceleration minus the first run's).
 - ``description``: a short static Markdown TextDocument (run, exaggeration, colour key) and
   ``details`` (every series and unit, subsampling, hysteresis scales, the manifest if one is
-  given); :mod:`railmr_mj.apps.recording_text` writes both.
-- The blueprint of :mod:`railmr_mj.apps.layout`.
+  given); :mod:`railmr_mj.apps.recording_text` writes both. ``summary/metrics``: the metrics
+  from the settle time on, the numbers ``railmr run`` prints
+  (:mod:`railmr_mj.apps.recording_metrics`).
+- The blueprint of :mod:`railmr_mj.apps.layout`: the summary tab
+  (:mod:`railmr_mj.apps.summary_view`) opens, the mechanism tab follows.
 
 :func:`record_comparison` writes several runs of one track into one file, each run's entities
 under ``/<run name>``.
 
 The jobs have their modules: the entity lists and frame choice (``recording_entities``), the
 kinematics of the drawn motion (``recording_kinematics``), the logging of one run
-(``recording_log``) and the documents (``recording_text``); this one checks the runs and writes
-the file.
+(``recording_log``), the summary's series (``recording_summary``), the metrics
+(``recording_metrics``) and the documents (``recording_text``); this one checks the runs and
+writes the file.
 """
 
 from __future__ import annotations
@@ -221,7 +229,8 @@ def record_comparison(
     (:func:`railmr_mj.apps.layout.comparison_blueprint`) puts the runs' 3D close-ups next to each
     other and draws every plot with one line per run, in the colours of
     :func:`railmr_mj.apps.layout.run_colors`. The hysteresis loops share one scale per damper
-    (the largest of the runs), so they can be overlaid.
+    (the largest of the runs), so they can be overlaid. The summary tab compares the runs'
+    Wb-weighted accelerations and metrics, each against the first run.
 
     Parameters
     ----------
@@ -232,6 +241,9 @@ def record_comparison(
         The parameters the runs used.
     manifests : Mapping[str, dict], optional
         Per run, appended to its ``details`` document.
+    t_start : float, optional
+        Settle time (s) of every run's metrics; default that of the first run
+        (:func:`railmr_mj.apps.recording_metrics.settle_time`).
 
     The other parameters are those of :func:`record`.
     """

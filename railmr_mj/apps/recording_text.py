@@ -1,8 +1,10 @@
 """The Markdown documents of a recording: a short "About" (read without scrolling) and "Details".
 
-:func:`about` is what the layout shows first: the run, the exaggeration and the 3D colour key.
+:func:`about` is what the mechanism tab shows beside its 3D views: the run, the exaggeration and
+the 3D colour key.
 :func:`details` holds the rest (every series and unit, the hysteresis scales, the manifest).
-:func:`comparison_about` introduces a recording of several runs.
+:func:`comparison_about` introduces a recording of several runs, its numbers from the settle
+time (:mod:`railmr_mj.apps.recording_metrics`).
 """
 
 from __future__ import annotations
@@ -61,7 +63,8 @@ def about(result: Result, params: Params, scene: SceneText) -> str:
     lines += _scene_lines(scene, result.dt)
     lines += ["", "Plots: SI units; the tab's name gives the colours of a plot's two lines. "
               "Hysteresis: damper force F (up) against deflection rate v, each over its largest value.", "",
-              "Every series and the manifest: the *Details* tab."]
+              "Every series and the manifest: the *Details* tab; every metric from the settle time: "
+              "the *Summary* tab."]
     return "\n".join(lines) + "\n"
 
 
