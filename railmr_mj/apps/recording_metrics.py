@@ -114,9 +114,9 @@ def metrics_markdown(runs: Sequence[RunMetrics], colors: Mapping[str, str]) -> s
             nums = [np.nan if v is None else v for v in values]
             lines.append(_row(f"{loc} {index}", comfort.INDEX_UNITS[index], [comfort_cell(v) for v in values],
                               [_change(v, nums[0]) for v in nums[1:]]))
-    lines += ["", "Sperling Wz: " + "; ".join(
-        f"`{r.label}` car {comfort.sperling_band(r.metrics[comfort.metric_name('car', 'sperling_wz')])}"
-        for r in runs), ""]
+    wz = {r.label: r.metrics[comfort.metric_name("car", "sperling_wz")] for r in runs}
+    lines += ["", "Sperling Wz of the car body: " + "; ".join(
+        f"`{label}` {value:.2f}, {comfort.sperling_band(value)}" for label, value in wz.items()), ""]
     lines += _header(runs, colors, "metric")
     for key, metric in METRICS.items():
         if metric.group == "comfort" or key not in first.metrics:
