@@ -30,18 +30,26 @@ What the file holds (timeline ``sim_time``, a duration in seconds):
   whole run), ``hysteresis/<d>/now`` (the present point, at ``fps``) and
   ``hysteresis/<d>/axes``: x = δ̇ / (max |δ̇|), y = −F / (max |F|) (2D views point y down, so
   positive force is drawn up); the two scales are in the axis labels.
+- The summary's series (:mod:`railmr_mj.apps.recording_summary`):
+  ``comfort/<location>/wb_running_rms``, the Wb RMS from the settle time to t, and in a
+  comparison, for every run after the first, ``comfort/<location>/wb_difference`` (its
+  Wb-weighted acceleration minus the first run's).
 - ``description``: a short static Markdown TextDocument (run, exaggeration, colour key) and
   ``details`` (every series and unit, subsampling, hysteresis scales, the manifest if one is
-  given); :mod:`railmr_mj.apps.recording_text` writes both.
-- The blueprint of :mod:`railmr_mj.apps.layout`.
+  given); :mod:`railmr_mj.apps.recording_text` writes both. ``summary/metrics``: the metrics
+  from the settle time on, the numbers ``railmr run`` prints
+  (:mod:`railmr_mj.apps.recording_metrics`).
+- The blueprint of :mod:`railmr_mj.apps.layout`: the summary tab
+  (:mod:`railmr_mj.apps.summary_view`) opens, the mechanism tab follows.
 
 :func:`record_comparison` writes several runs of one track into one file, each run's entities
 under ``/<run name>``.
 
 The jobs have their modules: the entity lists and frame choice (``recording_entities``), the
 kinematics of the drawn motion (``recording_kinematics``), the logging of one run
-(``recording_log``) and the documents (``recording_text``); this one checks the runs and writes
-the file.
+(``recording_log``), the summary's series (``recording_summary``), the metrics
+(``recording_metrics``) and the documents (``recording_text``); this one checks the runs and
+writes the file.
 """
 
 from __future__ import annotations
@@ -61,6 +69,7 @@ from railmr_mj.apps.recording_entities import (
     comfort_entities,
     frame_indices,
     scene_entities,
+    summary_entities,
     time_series_entities,
 )
 from railmr_mj.apps.recording_kinematics import DAMPER_DRAW_OFFSET, track_plane
@@ -73,7 +82,16 @@ from railmr_mj.apps.recording_log import (
     markdown_doc,
     open_stream,
 )
+from railmr_mj.apps.recording_metrics import (
+    RunMetrics,
+    metrics_markdown,
+    run_metrics,
+    settle_time,
+    worst_point,
+)
+from railmr_mj.apps.recording_summary import log_summary_series
 from railmr_mj.apps.recording_text import SceneText, about, comparison_about, details
+from railmr_mj.apps.summary_view import METRICS_ENTITY, SummaryPlan, SummaryRun
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import TIMELINE
@@ -85,6 +103,7 @@ __all__ = [
     "time_series_entities",
     "scene_entities",
     "comfort_entities",
+    "summary_entities",
     "track_plane",
     "DEFAULT_FPS",
     "DEFAULT_EXAGGERATION",
@@ -137,6 +156,7 @@ def record(
            manifest: dict[str, Any] | None = None,
            recording_id: str | None = None,
            about_track: bool = True,
+           t_start: float | None = None,
            ) -> Path:
     """Write a Rerun recording (.rrd) of ``result``; returns the path.
 
@@ -165,16 +185,25 @@ def record(
         metres) does not carry the whole scene metres up and down; the suspension's work and
         the short-wave rail irregularities are what is magnified. False: exaggerate absolute
         motions about the design position.
+    t_start : float, optional
+        Settle time (s): the summary's metrics and running RMS start there. Default: the
+        run's (``result.spec.t_start``, as ``railmr run`` reports its metrics), else
+        :func:`railmr_mj.apps.recording_metrics.settle_time`.
     """
     _check(result)
     drawing = _drawing([result], exaggeration, fps, about_track)
     scene = _scene_text(drawing, result)
+    label = result.mode_name
+    metrics = run_metrics(result, label, t_start)
+    plan = _plan({label: result}, {label: ""}, [metrics])
     rec = open_stream(Path(path), application_id, recording_id)
-    rec.send_blueprint(single_blueprint(params, drawing.exaggeration, _has_continuous_comfort(result)))
+    rec.send_blueprint(single_blueprint(params, drawing.exaggeration, plan))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("description", markdown_doc(about(result, params, scene)), static=True)
     rec.log("details", markdown_doc(details(result, params, scene, drawing.scales, manifest)), static=True)
+    _log_metrics(rec, plan, [metrics])
     log_run(rec, result, params, drawing, RunStyle())
+    log_summary_series([rec], [result], [label], [plan.runs[0].color], metrics.t_start)
     rec.disconnect()
     return Path(path)
 
@@ -190,6 +219,7 @@ def record_comparison(
                       manifests: Mapping[str, dict[str, Any]] | None = None,
                       recording_id: str | None = None,
                       about_track: bool = True,
+                      t_start: float | None = None,
                       ) -> Path:
     """Write one Rerun recording of several runs on the same track, side by side; returns the path.
 
@@ -199,7 +229,8 @@ def record_comparison(
     (:func:`railmr_mj.apps.layout.comparison_blueprint`) puts the runs' 3D close-ups next to each
     other and draws every plot with one line per run, in the colours of
     :func:`railmr_mj.apps.layout.run_colors`. The hysteresis loops share one scale per damper
-    (the largest of the runs), so they can be overlaid.
+    (the largest of the runs), so they can be overlaid. The summary tab compares the runs'
+    Wb-weighted accelerations and metrics, each against the first run.
 
     Parameters
     ----------
@@ -210,6 +241,9 @@ def record_comparison(
         The parameters the runs used.
     manifests : Mapping[str, dict], optional
         Per run, appended to its ``details`` document.
+    t_start : float, optional
+        Settle time (s) of every run's metrics; default that of the first run
+        (:func:`railmr_mj.apps.recording_metrics.settle_time`).
 
     The other parameters are those of :func:`record`.
     """
@@ -218,24 +252,44 @@ def record_comparison(
     first = results[runs[0]]
     scene = _scene_text(drawing, first)
     colors = run_colors(runs)
+    start = settle_time(first) if t_start is None else float(t_start)
+    metrics = {r: run_metrics(results[r], r, start) for r in runs}
+    plan = _plan(results, {r: f"/{r}" for r in runs}, list(metrics.values()))
     rec = open_stream(Path(path), application_id, recording_id)
-    rec.send_blueprint(comparison_blueprint(runs, params, drawing.exaggeration, _has_continuous_comfort(first)))
+    rec.send_blueprint(comparison_blueprint(runs, params, drawing.exaggeration, plan))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("description", markdown_doc(comparison_about(
-        results, params, scene, {r: color_name(c) for r, c in colors.items()})), static=True)
-    for name in runs:
-        under, res = UnderPrefix(rec, name), results[name]
+        results, params, scene, {r: color_name(c) for r, c in colors.items()}, metrics)), static=True)
+    _log_metrics(rec, plan, list(metrics.values()))
+    unders = [UnderPrefix(rec, name) for name in runs]
+    for under, name in zip(unders, runs):
+        res = results[name]
         man = None if manifests is None else manifests.get(name)
         under.log("details", markdown_doc(details(res, params, scene, drawing.scales, man)), static=True)
         log_run(under, res, params, drawing, RunStyle(name, colors[name]))
+    log_summary_series(unders, [results[r] for r in runs], runs, [colors[r] for r in runs], start)
     rec.disconnect()
     return Path(path)
+
+
+def _plan(results: Mapping[str, Result], prefixes: Mapping[str, str], metrics: Sequence[RunMetrics]) -> SummaryPlan:
+    """The summary of the runs (by label, in order): colours, settle time, the seat it opens on."""
+    colors = run_colors(list(results))
+    first = next(iter(results.values()))
+    return SummaryPlan(runs=tuple(SummaryRun(r, prefixes[r], colors[r]) for r in results),
+                       t_start=metrics[0].t_start, duration=float(first.t[-1]), focus=worst_point(metrics[0]),
+                       continuous_comfort=_has_continuous_comfort(first))
+
+
+def _log_metrics(rec: rr.RecordingStream, plan: SummaryPlan, metrics: Sequence[RunMetrics]) -> None:
+    names = {r.label: color_name(r.color) for r in plan.runs}
+    rec.log(METRICS_ENTITY, markdown_doc(metrics_markdown(metrics, names)), static=True)
 
 
 _RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
-_ROOT_NAMES = {"description", "details"}  # root entities of a comparison
+_ROOT_NAMES = {"description", "details", "summary"}  # root entities of a comparison
 
 
 def _check_comparison(results: Mapping[str, Result]) -> list[str]:

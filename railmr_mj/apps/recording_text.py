@@ -1,8 +1,10 @@
 """The Markdown documents of a recording: a short "About" (read without scrolling) and "Details".
 
-:func:`about` is what the layout shows first: the run, the exaggeration and the 3D colour key.
+:func:`about` is what the mechanism tab shows beside its 3D views: the run, the exaggeration and
+the 3D colour key.
 :func:`details` holds the rest (every series and unit, the hysteresis scales, the manifest).
-:func:`comparison_about` introduces a recording of several runs.
+:func:`comparison_about` introduces a recording of several runs, its numbers from the settle
+time (:mod:`railmr_mj.apps.recording_metrics`).
 """
 
 from __future__ import annotations
@@ -11,9 +13,8 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-import numpy as np
-
 from railmr_mj.analysis import comfort
+from railmr_mj.apps.recording_metrics import RunMetrics, metric_cell
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import DAMPERS
@@ -62,22 +63,28 @@ def about(result: Result, params: Params, scene: SceneText) -> str:
     lines += _scene_lines(scene, result.dt)
     lines += ["", "Plots: SI units; the tab's name gives the colours of a plot's two lines. "
               "Hysteresis: damper force F (up) against deflection rate v, each over its largest value.", "",
-              "Every series and the manifest: the *Details* tab."]
+              "Every series and the manifest: the *Details* tab; every metric from the settle time: "
+              "the *Summary* tab."]
     return "\n".join(lines) + "\n"
 
 
 def comparison_about(results: Mapping[str, Result], params: Params, scene: SceneText,
-                     colors: Mapping[str, str]) -> str:
-    """The text of a comparison: the runs, their line colours and one headline number each."""
+                     colors: Mapping[str, str], metrics: Mapping[str, RunMetrics]) -> str:
+    """The text of a comparison: the runs, their line colours and two headline numbers each,
+    from the settle time on (``metrics``: :func:`railmr_mj.apps.recording_metrics.run_metrics`)."""
     first = next(iter(results.values()))
+    t0 = next(iter(metrics.values())).t_start
     lines = [f"**Comparison on one track**: {_run_line(first, params)}", "",
-             "| run | line | mode, device, engine | RMS car-body vertical acceleration |",
-             "|---|---|---|---|"]
+             f"| run | line | mode, device, engine | car-body Wb RMS, t ≥ {t0:g} s | "
+             f"RMS car-body vertical acceleration, t ≥ {t0:g} s |",
+             "|---|---|---|---|---|"]
     for name, res in results.items():
-        rms = float(np.sqrt(np.mean(np.square(res.qdd[:, 0]))))
-        lines.append(f"| `{name}` | {colors[name]} | {run_title(res)} | {rms:.3g} m/s² |")
-    lines += ["", "(RMS over the whole recording, no settling time removed: `railmr run` reports the "
-              "metrics.)", ""]
+        m = metrics[name].metrics
+        lines.append(f"| `{name}` | {colors[name]} | {run_title(res)} | "
+                     f"{metric_cell(m[comfort.metric_name('car', 'wb_rms')])} m/s² | "
+                     f"{metric_cell(m['vertical'])} m/s² |")
+    lines += ["", f"(From t = {t0:g} s, the settle time, as `railmr run` reports them; every metric: "
+              "the *Summary* tab.)", ""]
     lines += _scene_lines(scene, first.dt)
     lines += ["", "Every plot has one line per run, in the colours above. Each run's series are under "
               "`/<run>/…`, with the entity names of a one-run recording; each run's *Details* tab "
