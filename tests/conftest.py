@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 
 import pytest
+from hostile import Runner
 
 from railmr_mj import numba_cache
 from railmr_mj.model.params import Params, default_params
@@ -33,3 +34,12 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 def p() -> Params:
     """The paper vehicle (railmr_mj/model/data/liao_wang_2003.toml), SI units."""
     return default_params()
+
+
+@pytest.fixture(scope="session")
+def warm_railmr(tmp_path_factory):
+    """``railmr argv…`` in a process forked from one warm server (tests/hostile.py ``Runner``):
+    a command's own exit code, stdout and stderr without a fresh interpreter's ~2 s of imports."""
+    runner = Runner(tmp_path_factory.mktemp("warm_railmr"))
+    yield runner
+    runner.close()

@@ -1,8 +1,8 @@
 """The railmr command line: JSON shapes, exit codes, one-line errors."""
 
 import json
+import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -10,14 +10,20 @@ import pytest
 from railmr_mj.model.analytic import build_matrices
 from railmr_mj.model.params import default_params
 
-pytestmark = pytest.mark.slow  # each test starts railmr in a fresh Python process
+pytestmark = pytest.mark.slow  # each test runs railmr in a process of its own
 
 
-def railmr(*args):
-    return subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", *args], capture_output=True, text=True)
+@pytest.fixture
+def railmr(warm_railmr):
+    """``railmr args…`` in the working folder, forked from the session's warm server
+    (tests/conftest.py): its exit code, stdout and stderr as from a fresh process."""
+    def run(*args) -> subprocess.CompletedProcess:
+        proc = warm_railmr(*map(str, args), cwd=os.getcwd())
+        return subprocess.CompletedProcess(args, proc.rc, proc.out, proc.err)
+    return run
 
 
-def test_matrices_json_equals_the_model():
+def test_matrices_json_equals_the_model(railmr):
     proc = railmr("matrices", "--config", "mr", "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
@@ -28,7 +34,7 @@ def test_matrices_json_equals_the_model():
 
 
 @pytest.mark.parametrize("engine", ["analytic", "mujoco"])
-def test_modes_json(engine):
+def test_modes_json(railmr, engine):
     proc = railmr("modes", "--json", "--engine", engine)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
@@ -36,7 +42,7 @@ def test_modes_json(engine):
     assert {"frequency_hz", "damping_ratio", "dominant"} <= set(out["modes"][0])
 
 
-def test_run_json_and_out_files(tmp_path):
+def test_run_json_and_out_files(railmr, tmp_path):
     proc = railmr("run", "--mode", "passive-on", "--duration", "2", "--level", "0.04", "--json",
                   "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
@@ -61,14 +67,14 @@ def test_run_json_and_out_files(tmp_path):
                   ["reproduce", "--damper", "rail"], ["validate", "--damper", "rail"],
                   ["damper-demo", "--damper", "rail"], ["modes", "--damper", "rail"])),
 ])
-def test_bad_input_exit_2_one_line(args, words):
+def test_bad_input_exit_2_one_line(railmr, args, words):
     proc = railmr(*args)
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and words in err[0], proc.stderr
 
 
-def test_run_several_modes_one_track_one_comparison_recording(tmp_path):
+def test_run_several_modes_one_track_one_comparison_recording(railmr, tmp_path):
     """``--mode A,B``: each mode on the same track; JSON is the list of the one-mode reports,
     --out one directory per mode, --rerun one file holding both runs."""
     args = ["--duration", "1", "--level", "0.04", "--seed", "5", "--json"]
@@ -89,7 +95,7 @@ def test_run_several_modes_one_track_one_comparison_recording(tmp_path):
     assert {"/passive-on/car_body", "/semiactive/car_body", "/semiactive/damper/lr/force"} <= entities
 
 
-def test_divergence_exit_3():
+def test_divergence_exit_3(railmr):
     proc = railmr("run", "--level", "1e5", "--duration", "2")
     assert proc.returncode == 3 and "diverged at t =" in proc.stderr
 
@@ -99,7 +105,7 @@ def _csv(path, rows):
     return path
 
 
-def test_csv_length_unit_on_the_command_line(tmp_path):
+def test_csv_length_unit_on_the_command_line(railmr, tmp_path):
     """A millimetre CSV: refused in one line naming the unit; with --length-unit mm, the same
     run as the metre file."""
     mm_rows = [(250.0 * i, float(np.round(8 * np.sin(0.002 * 250 * i)) / 8), 0.5) for i in range(481)]
@@ -135,18 +141,18 @@ def test_csv_length_unit_on_the_command_line(tmp_path):
     (["compare", "--controllers", "passive-bset", "--out", "/tmp/x"], "did you mean 'passive-best'?"),
     (["modes", "--damper", "papr"], "did you mean 'paper'?"),
 ])
-def test_misspelled_names_suggest_the_nearest(args, words):
+def test_misspelled_names_suggest_the_nearest(railmr, args, words):
     proc = railmr(*args)
     err = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(err) == 1 and words in err[0], proc.stderr
 
 
-def test_unrelated_name_gets_no_guess():
+def test_unrelated_name_gets_no_guess(railmr):
     proc = railmr("run", "--mode", "zzzzzz")
     assert proc.returncode == 2 and "valid: passive" in proc.stderr and "did you mean" not in proc.stderr
 
 
-def test_run_shorter_than_twice_the_settle_time_warns_in_one_line():
+def test_run_shorter_than_twice_the_settle_time_warns_in_one_line(railmr):
     proc = railmr("run", "--duration", "0.5", "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["metrics_from_s"] == 0.25  # the numbers stay as they were
@@ -158,7 +164,7 @@ def test_run_shorter_than_twice_the_settle_time_warns_in_one_line():
 
 
 @pytest.mark.parametrize("config", ["passive", "mr"])
-def test_modes_one_entry_per_dof(config):
+def test_modes_one_entry_per_dof(railmr, config):
     """9 DOF, 9 modes: an overdamped pair (two real eigenvalues) is one entry, said as such."""
     out = json.loads(railmr("modes", "--json", "--config", config).stdout)
     assert len(out["eigenvalues"]) == 18 and len(out["modes"]) == 9

@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 
 import pytest
-from hostile import Runner, assert_one_line, csv_track, fingerprint
+from hostile import assert_one_line, csv_track, fingerprint
 
 pytestmark = pytest.mark.slow  # every case is a railmr process (forked from a warm server)
 
@@ -20,10 +20,8 @@ SEED_TOO_BIG = str(2**53 + 1)
 
 
 @pytest.fixture(scope="module")
-def railmr(tmp_path_factory):
-    runner = Runner(tmp_path_factory.mktemp("hostile"))
-    yield runner
-    runner.close()
+def railmr(warm_railmr):
+    return warm_railmr
 
 
 @pytest.fixture(scope="module")

@@ -75,14 +75,14 @@ def test_two_sweeps_into_one_folder_keep_both(tmp_path):
     assert len(json.loads((tmp_path / "sweep.json").read_text())["cases"]) == 3
 
 
-def test_a_folder_in_use_is_refused(tmp_path):
+def test_a_folder_in_use_is_refused(warm_railmr, tmp_path):
     with folder_lock(tmp_path):
-        line = assert_one_line(railmr("run", "--duration", "0.2", "--out", tmp_path), 2, "being written")
+        line = assert_one_line(warm_railmr("run", "--duration", "0.2", "--out", tmp_path), 2, "being written")
         assert f"pid {os.getpid()}" in line
-        assert_one_line(railmr("sweep", "--duration", "0.2", "--engine", "analytic", "--out", tmp_path,
+        assert_one_line(warm_railmr("sweep", "--duration", "0.2", "--engine", "analytic", "--out", tmp_path,
                                "--no-progress"), 2, "being written")
     assert not (tmp_path / "summary.json").exists()
-    assert railmr("run", "--duration", "0.2", "--out", tmp_path).rc == 0  # the lock went with its holder
+    assert warm_railmr("run", "--duration", "0.2", "--out", tmp_path).rc == 0  # the lock went with its holder
 
 
 def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
@@ -209,26 +209,26 @@ def test_closed_stdout_is_quiet(tmp_path):
 
 # --- replay ----------------------------------------------------------------------------------
 
-def test_replay_from_another_folder_and_after_an_edit(tmp_path):
+def test_replay_from_another_folder_and_after_an_edit(warm_railmr, tmp_path):
     here, elsewhere = tmp_path / "here", tmp_path / "elsewhere"
     here.mkdir()
     elsewhere.mkdir()
     (here / "p.toml").write_text("[vehicle]\nmc = 4.0e4\n")
-    first = railmr("run", "--duration", "0.5", "--params", "p.toml", "--out", "o", "--json", cwd=here)
+    first = warm_railmr("run", "--duration", "0.5", "--params", "p.toml", "--out", "o", "--json", cwd=here)
     assert first.rc == 0, first.err
     command = json.loads((here / "o" / "summary.json").read_text())["manifest"]["command"]
     assert str(here / "p.toml") in command and "--params-sha256" in command
-    again = railmr(*command[1:], "--json", cwd=elsewhere)
+    again = warm_railmr(*command[1:], "--json", cwd=elsewhere)
     assert again.rc == 0, again.err
     assert json.loads(again.out)["rms"] == json.loads(first.out)["rms"]
     (here / "p.toml").write_text("[vehicle]\nmc = 4.1e4\n")
-    assert_one_line(railmr(*command[1:], cwd=elsewhere), 2, "changed since the run was recorded")
+    assert_one_line(warm_railmr(*command[1:], cwd=elsewhere), 2, "changed since the run was recorded")
     (here / "c.toml").write_text("[vehicle]\nmc = 4.0e4\n")
-    designed = railmr("run", "--mode", "semiactive", "--duration", "0.2", "--controller-params", "c.toml",
+    designed = warm_railmr("run", "--mode", "semiactive", "--duration", "0.2", "--controller-params", "c.toml",
                       "--out", "d", cwd=here)
     assert designed.rc == 0, designed.err
     command = json.loads((here / "d" / "summary.json").read_text())["manifest"]["command"]
     assert str(here / "c.toml") in command and "--controller-params-sha256" in command
     (here / "c.toml").write_text("[vehicle]\nmc = 3.9e4\n")
-    assert_one_line(railmr(*command[1:], cwd=elsewhere), 2, "c.toml: the values have changed")
+    assert_one_line(warm_railmr(*command[1:], cwd=elsewhere), 2, "c.toml: the values have changed")
     assert "--params-sha256" in shlex.join(command)
