@@ -75,7 +75,8 @@ PARAM_NOTES: dict[tuple[str, str], tuple[str, str]] = {
                                           "25.4 mm, docs/model.md §4.7)"),
     ("periodic_track", "rail_length"): ("", "rail length L of Equations 24–25"),
     ("geometry", "wheel_radius"): ("", "wheel radius (visual only)"),
-    ("geometry", "car_length"): ("", "car-body box length (visual only)"),
+    ("geometry", "car_length"): ("", "car-body box length (visual only, except as the beam length "
+                                     "of [flexible_car_body] when its length is 0)"),
     ("geometry", "car_width"): ("", "car-body box width (visual only)"),
     ("geometry", "car_height"): ("", "car-body box height (visual only)"),
     ("geometry", "truck_length"): ("", "truck box length (visual only)"),
@@ -85,7 +86,8 @@ PARAM_NOTES: dict[tuple[str, str], tuple[str, str]] = {
 }
 
 RULE_TEXT = {"positive": "> 0", "nonneg": "≥ 0", "signed": "any finite value",
-             "int_pos": f"whole number, 1 to {P.MAX_COUNT}"}
+             "int_pos": f"whole number, 1 to {P.MAX_COUNT}",
+             "modes": f"whole number, 0 to {P.MAX_BENDING_MODES}"}
 
 _UNIT = re.compile(r"^[A-Za-zµ°·/²³⁻¹0-9()]+$")
 

@@ -36,6 +36,8 @@ __all__ = [
     "PeriodicTrackParams",
     "GeometryParams",
     "SemiactiveLawParams",
+    "FlexibleCarBodyParams",
+    "MAX_BENDING_MODES",
     "Params",
     "load_params",
     "params_to_toml",
@@ -62,6 +64,9 @@ DEFAULT_VEHICLE = "paper"
 # and where its passengers sit; not the damper, its controller, the track or the laws' gains.
 VEHICLE_SECTIONS = ("vehicle", "geometry", "passenger")
 MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB; a larger one is not one (or /dev/zero)
+MAX_BENDING_MODES = 10  # "modes" keys: βL of the 10th free–free mode is 33.0; beyond it a
+# 24 m car body is no Euler–Bernoulli beam (shear, section modes) and the MuJoCo chain would need
+# segments shorter than its time step can carry
 MAX_COUNT = 10_000  # "int_pos" keys (N comparisons): each control step costs O(N) and above
 # 10⁴ steps of Vmax/N the command is continuous to 0.01 % of Vmax anyway
 
@@ -71,7 +76,7 @@ class ParamsError(ValueError):
 
 
 # Validation rule per key: "positive" (> 0), "nonneg" (>= 0), "signed" (any finite),
-# "int_pos" (integer >= 1).
+# "int_pos" (integer >= 1), "modes" (integer 0 to MAX_BENDING_MODES).
 @dataclass(frozen=True)
 class VehicleParams:
     """Vehicle (Table 2). Masses kg, inertias kg·m², stiffness N/m, damping N·s/m, lengths m."""
@@ -186,7 +191,8 @@ class PeriodicTrackParams:
 
 @dataclass(frozen=True)
 class GeometryParams:
-    """Visual sizes (m) for the MJCF bodies and recordings; no physics depends on them."""
+    """Visual sizes (m) for the MJCF bodies and recordings; no physics depends on them, except
+    ``car_length`` as the default beam length of a flexible car body."""
 
     wheel_radius: float
     car_length: float
@@ -221,6 +227,32 @@ class SemiactiveLawParams:
                               "c_roll", "rate_floor"], "positive"), "hybrid_alpha": "nonneg"}
 
 
+@dataclass(frozen=True)
+class FlexibleCarBodyParams:
+    """Vertical bending of the car body (docs/model.md §6): a free–free uniform Euler–Bernoulli
+    beam superposed on the rigid car body. ``modes`` = 0 (the default) is the rigid car body;
+    EI N·m², length m, mass per length kg/m, damping ratio dimensionless; ``length`` = 0 means
+    the geometry's ``car_length``, ``mass_per_length`` = 0 means mc/length."""
+
+    modes: int
+    EI: float
+    length: float
+    mass_per_length: float
+    damping_ratio: float
+
+    RULES = {"modes": "modes", "EI": "positive", "length": "nonneg",
+             "mass_per_length": "nonneg", "damping_ratio": "nonneg"}
+
+    def beam_length(self, geometry: "GeometryParams") -> float:
+        """L (m): ``length``, or the geometry's car-body length when it is 0."""
+        return self.length if self.length > 0 else geometry.car_length
+
+    def beam_mass_per_length(self, vehicle: VehicleParams, geometry: "GeometryParams") -> float:
+        """ρA (kg/m): ``mass_per_length``, or mc/L when it is 0."""
+        return (self.mass_per_length if self.mass_per_length > 0
+                else vehicle.mc / self.beam_length(geometry))
+
+
 SECTIONS: dict[str, type] = {
     "vehicle": VehicleParams,
     "mr_damper": MRDamperParams,
@@ -229,7 +261,12 @@ SECTIONS: dict[str, type] = {
     "periodic_track": PeriodicTrackParams,
     "geometry": GeometryParams,
     "semiactive_laws": SemiactiveLawParams,
+    "flexible_car_body": FlexibleCarBodyParams,
 }
+# A section that leaves the model as it was when it holds these values: the digest skips it
+# then, so every run's parameter digest of before the section existed stays valid (the rigid car
+# body does not depend on EI, length, mass per length or damping ratio).
+_INERT_WHEN = {"flexible_car_body": ("modes", 0)}
 
 
 @dataclass(frozen=True)
@@ -243,14 +280,21 @@ class Params:
     periodic_track: PeriodicTrackParams
     geometry: GeometryParams
     semiactive_laws: SemiactiveLawParams
+    flexible_car_body: FlexibleCarBodyParams
 
     def to_dict(self) -> dict[str, dict[str, float]]:
         """Plain nested dict {section: {key: value}}."""
         return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
 
     def digest(self) -> str:
-        """SHA-256 of the canonical JSON of all values (for manifests)."""
-        text = json.dumps(self.to_dict(), sort_keys=True)
+        """SHA-256 of the canonical JSON of all values (for manifests); a section that changes
+        nothing (``[flexible_car_body]`` with modes = 0) is left out, so a rigid car body's digest
+        is the one it had before that section existed."""
+        values = self.to_dict()
+        for section, (key, inert) in _INERT_WHEN.items():
+            if values[section][key] == inert:
+                del values[section]
+        text = json.dumps(values, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
     def replace(self, section: str, **values: float) -> "Params":
@@ -276,6 +320,11 @@ def _check_value(section: str, key: str, value: Any, rule: str, source: str) -> 
                           "(|x| < 1.8e308)") from None
     if not math.isfinite(x):
         raise ParamsError(f"{where} must be finite, got {short(value)}")
+    if rule == "modes":
+        if x != int(x) or x < 0 or x > MAX_BENDING_MODES:
+            raise ParamsError(f"{where} must be a whole number from 0 (a rigid car body) to "
+                              f"{MAX_BENDING_MODES}, got {short(value)}")
+        return int(x)
     if rule == "int_pos":
         if x != int(x) or x < 1 or x > MAX_COUNT:
             raise ParamsError(f"{where} must be a whole number from 1 to {MAX_COUNT} (each control "
