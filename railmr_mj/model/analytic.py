@@ -31,7 +31,12 @@ from railmr_mj.model.vehicle import (
     SpringDamper,
     Vehicle,
 )
-from railmr_mj.model.vehicle_kinematics import attachment_rows, line_rows, mass_matrix
+from railmr_mj.model.vehicle_kinematics import (
+    attachment_rows,
+    body_stiffness_damping,
+    line_rows,
+    mass_matrix,
+)
 from railmr_mj.model.vehicle_paper import paper_vehicle
 
 __all__ = [
@@ -141,7 +146,8 @@ def assemble(vehicle: Vehicle) -> Matrices:
     line's rows (:func:`railmr_mj.model.vehicle_kinematics.line_rows`); M is the description's
     mass matrix; Fu's columns are the damper devices' rows. Elements are summed in the
     description's order (for the paper vehicle the order of docs/model.md §1.3): the
-    floating-point sums, and so every digit, depend on it.
+    floating-point sums, and so every digit, depend on it. A flexible body's own modal
+    stiffness and damping are added last (a vehicle of rigid bodies adds nothing).
 
     Returns
     -------
@@ -162,6 +168,10 @@ def assemble(vehicle: Vehicle) -> Matrices:
         # −Jᵀ(kδ + cδ̇) with δ = Jq − Jw·w1 puts +kJᵀJw on w1 and +cJᵀJw on ẇ1.
         Fw[:, :nw] += k * np.outer(J, Jw)
         Fw[:, nw:] += c * np.outer(J, Jw)
+    elastic = body_stiffness_damping(vehicle)
+    if elastic is not None:
+        K += elastic[0]
+        C += elastic[1]
     # u is the force along each device's line on its end b (the car body), so its generalised
     # force is the line's row: Fu = [J_lr J_ll J_tr J_tl].
     Fu = np.column_stack(device_rows) if device_rows else np.zeros((n, 0))
@@ -215,15 +225,17 @@ class StateSpace:
 
 
 def state_space(mat: Matrices) -> StateSpace:
-    """State-space form (16) of the matrices, exactly as docs/model.md §1.6."""
+    """State-space form (16) of the matrices, exactly as docs/model.md §1.6 (n = 9 for the
+    rigid paper vehicle, 9 + modes with a flexible car body)."""
+    n = mat.M.shape[0]
     Minv = np.linalg.inv(mat.M)
-    Z, I = np.zeros((9, 9)), np.eye(9)
+    Z, I = np.zeros((n, n)), np.eye(n)
     Co = np.hstack([-Minv @ mat.K, -Minv @ mat.C])
     A = np.vstack([np.hstack([Z, I]), Co])
     D = Minv @ mat.Fu
     H = Minv @ mat.Fw
-    B = np.vstack([np.zeros((9, 4)), D])
-    G = np.vstack([np.zeros((9, 16)), H])
+    B = np.vstack([np.zeros((n, mat.Fu.shape[1])), D])
+    G = np.vstack([np.zeros((n, mat.Fw.shape[1])), H])
     return StateSpace(A, B, G, Co, D, H)
 
 
@@ -242,13 +254,21 @@ def passenger_matrix(params: Params) -> np.ndarray:
     return np.array(rows)
 
 
+def _coordinates(n: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Names and labels of n coordinates: the nine of docs/model.md §1.1, then the flexible car
+    body's modal coordinates η_k ("car bending k", docs/model.md §6)."""
+    extra = range(1, n - len(COORDINATES) + 1)
+    return (COORDINATES + tuple(f"eta{k}" for k in extra),
+            COORDINATE_LABELS + tuple(f"car bending {k}" for k in extra))
+
+
 def _dominant_label(shape: np.ndarray, M: np.ndarray) -> tuple[str, np.ndarray]:
     """Name the motion holding most of a mode's kinetic energy (M_ii·|φ_i|²)."""
     energy = np.diag(M) * np.abs(shape) ** 2
     share = energy / energy.sum()
     i = int(np.argmax(share))
-    label = COORDINATE_LABELS[i]
-    if i >= 3:
+    label = _coordinates(len(shape))[1][i]
+    if 3 <= i < len(COORDINATES):
         # Identical trucks: modes pair them; name the pair when the twin holds a similar share.
         twin = i + 3 if i < 6 else i - 3
         if share[twin] > 0.3 * share[i]:
@@ -265,13 +285,15 @@ def modes(ss: StateSpace, mat: Matrices) -> dict:
     Returns
     -------
     dict
-        ``eigenvalues``: all 18 as [re, im] (1/s), sorted by |λ|; ``modes``: one per complex
+        ``eigenvalues``: all 18 (2n) as [re, im] (1/s), sorted by |λ|; ``modes``: one per complex
         pair and one per *overdamped pair* (two real eigenvalues of one motion, ``kind`` =
         "overdamped"), sorted by frequency, each with ``frequency_hz`` (undamped natural
         frequency |λ|/2π; √(λ₁λ₂)/2π of a pair), ``damping_ratio`` (−Re λ/|λ|; (λ₁+λ₂)/(2√(λ₁λ₂))
         > 1 of a pair), ``dominant`` (motion name) and ``energy_share`` (kinetic-energy fraction
         per coordinate); a pair also has ``decay_rates`` (−λ₁, −λ₂, 1/s).
     """
+    n = mat.M.shape[0]
+    names = _coordinates(n)[0]
     lam, vec = np.linalg.eig(ss.A)
     order = np.lexsort((lam.imag, np.abs(lam)))
     lam, vec = lam[order], vec[:, order]
@@ -284,13 +306,13 @@ def modes(ss: StateSpace, mat: Matrices) -> dict:
         if abs(lk.imag) <= 1e-9 * max(1.0, wn):
             real.append(k)
             continue
-        label, share = _dominant_label(vec[:9, k], mat.M)
+        label, share = _dominant_label(vec[:n, k], mat.M)
         result.append({
             "frequency_hz": float(wn / (2 * np.pi)),
             "damping_ratio": float(-lk.real / wn),
             "kind": "oscillatory",
             "dominant": label,
-            "energy_share": {c: float(s) for c, s in zip(COORDINATES, share)},
+            "energy_share": {c: float(s) for c, s in zip(names, share)},
         })
     result += _overdamped_pairs(lam, vec, real, mat.M)
     result.sort(key=lambda m: m["frequency_hz"])
@@ -305,25 +327,27 @@ def _overdamped_pairs(lam: np.ndarray, vec: np.ndarray, real: list[int], M: np.n
     along, so its kinetic energy names a neighbour; the fast one (≈ c/m) moves the motion itself.
     A real eigenvalue left without a partner stays an entry of its own (damping ratio 1).
     """
-    shapes = {k: np.real(vec[:9, k]) / np.linalg.norm(vec[:9, k]) for k in real}
+    n = M.shape[0]
+    names = _coordinates(n)[0]
+    shapes = {k: np.real(vec[:n, k]) / np.linalg.norm(vec[:n, k]) for k in real}
     left, out = list(real), []
     while left:
         k = left.pop(0)
         if not left:
-            label, share = _dominant_label(vec[:9, k], M)
+            label, share = _dominant_label(vec[:n, k], M)
             out.append({"frequency_hz": float(abs(lam[k]) / (2 * np.pi)), "damping_ratio": 1.0,
                         "kind": "overdamped", "dominant": label,
-                        "energy_share": {c: float(s) for c, s in zip(COORDINATES, share)},
+                        "energy_share": {c: float(s) for c, s in zip(names, share)},
                         "decay_rates": [float(-lam[k].real)]})
             break
         j = max(left, key=lambda i: abs(float(shapes[k] @ shapes[i])))
         left.remove(j)
         r1, r2 = sorted((-float(lam[k].real), -float(lam[j].real)))
         wn = float(np.sqrt(r1 * r2))
-        label, share = _dominant_label(vec[:9, j if -lam[j].real >= -lam[k].real else k], M)
+        label, share = _dominant_label(vec[:n, j if -lam[j].real >= -lam[k].real else k], M)
         out.append({"frequency_hz": wn / (2 * np.pi), "damping_ratio": (r1 + r2) / (2 * wn),
                     "kind": "overdamped", "dominant": label,
-                    "energy_share": {c: float(s) for c, s in zip(COORDINATES, share)},
+                    "energy_share": {c: float(s) for c, s in zip(names, share)},
                     "decay_rates": [r1, r2]})
     return out
 

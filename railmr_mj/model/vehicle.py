@@ -4,7 +4,9 @@ The description says what the vehicle is, not how an engine computes it:
 
 - **bodies** (:class:`RigidBody`) with their degrees of freedom (:class:`Dof`): a slide along
   or a hinge about an axis through the body's origin. A body is *free* (its DOFs are
-  coordinates of q) or *driven* (its DOFs follow the track, :class:`WheelsetInput`);
+  coordinates of q) or *driven* (its DOFs follow the track, :class:`WheelsetInput`). A
+  :class:`BeamBody` is the vertical bending of a rigid body it rides on: its DOFs are the
+  modal coordinates of a free–free beam (docs/model.md §6);
 - **elements** between two attachment points on a line of action (:class:`Line`): a linear
   spring and viscous damper in parallel (:class:`SpringDamper`, one of k, c may be 0) or a
   damper device (:class:`DamperDevice`, the slot the MR damper fills: a force u along the line
@@ -25,8 +27,8 @@ bit what they were before the description existed. The kinematics (attachment Ja
 matrix) are in :mod:`railmr_mj.model.vehicle_kinematics`, the paper's vehicle in
 :mod:`railmr_mj.model.vehicle_paper`.
 
-A new kind of body (a flexible car-body mode) or element (a wheel–rail contact) is a new
-dataclass here plus one rule in each reader; docs/architecture.md sketches both.
+A new kind of body (the flexible car body's :class:`BeamBody`) or element (a wheel–rail
+contact) is a new dataclass here plus one rule in each reader (docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ __all__ = [
     "Geom",
     "Site",
     "RigidBody",
+    "BeamBody",
     "Body",
     "Attachment",
     "Line",
@@ -78,16 +81,18 @@ class Dof:
         the joint name.
     joint : str
         The MuJoCo joint that carries it.
-    kind : {"slide", "hinge"}
+    kind : {"slide", "hinge", "modal"}
+        ``"modal"``: the coordinate η_k of bending mode k of a :class:`BeamBody` (k its place
+        among the body's DOFs, from 1), moving a point by the mode shape (m per m·kg^½).
     axis : Vec3
-        Unit vector, world frame at the design geometry.
+        Unit vector, world frame at the design geometry (a modal DOF: the bending direction).
     label : str
         Plain-language name (``"car bounce"``).
     """
 
     name: str
     joint: str
-    kind: Literal["slide", "hinge"]
+    kind: Literal["slide", "hinge", "modal"]
     axis: Vec3
     label: str = ""
 
@@ -149,8 +154,55 @@ class RigidBody:
     geoms: tuple[Geom, ...] = ()
 
 
-# The kinds of body; a flexible car body adds a modal kind here (docs/architecture.md).
-Body = RigidBody
+@dataclass(frozen=True)
+class BeamBody:
+    """The vertical bending of a rigid body, as a free–free uniform Euler–Bernoulli beam along x
+    through the parent's origin (its neutral axis at the parent's centre of gravity).
+
+    A point at ``arm`` = (x, y, z) from the origin moves, per unit modal coordinate η_k, by
+    (−z·φ_k'(x), 0, φ_k(x)) on top of the parent's rigid motion: plane sections stay plane and
+    normal to the bent axis. φ_k are the mass-normalised shapes of
+    :mod:`railmr_mj.model.beam`. The beam carries the parent's mass distribution: uniform ρA
+    over L, and what the parent's mass and pitch inertia hold beyond the uniform beam's
+    (ρA·L, ρA·L³/12) concentrated at the centre (docs/model.md §6); so the rigid motions keep
+    the parent's mass and inertia.
+
+    Attributes
+    ----------
+    name : str
+    parent : str
+        The rigid body it bends; same origin.
+    origin : Vec3
+        The parent's origin (m).
+    length : float
+        L (m), centred on the origin.
+    mass_per_length : float
+        ρA (kg/m).
+    bending_stiffness : float
+        EI (N·m²).
+    damping_ratio : float
+        ζ of every mode (modal damping 2ζω_k per kg of modal mass).
+    dofs : tuple[Dof, ...]
+        One ``"modal"`` DOF per mode, mode 1 first, axis the bending direction (+z).
+    sites, geoms : tuples
+        Points and visual shapes on the bending body (a box is cut into the MuJoCo segments).
+    """
+
+    name: str
+    parent: str
+    origin: Vec3
+    length: float
+    mass_per_length: float
+    bending_stiffness: float
+    damping_ratio: float
+    dofs: tuple[Dof, ...]
+    sites: tuple[Site, ...] = ()
+    geoms: tuple[Geom, ...] = ()
+    driven: bool = False  # a beam's modes are always coordinates of q
+
+
+# The kinds of body (docs/architecture.md): rigid, and the bending of a rigid one.
+Body = RigidBody | BeamBody
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,10 @@ axis, a hinge by axis × arm. Along a line's direction n, an element's deflectio
 δ = J·q − Jw·w1 (docs/model.md §1.3). The analytic engine assembles K, C, Fw, Fu from these
 rows (:func:`railmr_mj.model.analytic.build_matrices`).
 
+A :class:`~railmr_mj.model.vehicle.BeamBody` adds its modal DOFs: a point at (x, y, z) from its
+origin moves by (−z·φ_k'(x), 0, φ_k(x)) per unit η_k; its mass matrix block and its own modal
+stiffness and damping (:func:`body_stiffness_damping`) are the beam's (docs/model.md §6).
+
 The arithmetic is written out per component rather than left to a BLAS call: with axes of
 0 and ±1 every product is exact, so a row is bit for bit the closed form the parameters give
 (−(−sx·b) = sx·b), whatever the platform.
@@ -16,8 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from railmr_mj.model import beam
 from railmr_mj.model.vehicle import (
     Attachment,
+    BeamBody,
     Body,
     Line,
     RigidBody,
@@ -26,7 +32,12 @@ from railmr_mj.model.vehicle import (
     WheelsetInput,
 )
 
-__all__ = ["point_columns", "attachment_rows", "line_rows", "mass_matrix", "dof_index"]
+__all__ = ["point_columns", "attachment_rows", "line_rows", "mass_matrix", "dof_index",
+           "body_stiffness_damping", "beam_residual", "beam_frequencies"]
+
+# A beam's residual mass or inertia below this fraction of its parent's is rounding (ρA = mc/L
+# gives ρA·L = mc only to the last digit), not a negative mass.
+RESIDUAL_ROUNDING = 1e-9
 
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
@@ -56,10 +67,24 @@ def point_columns(vehicle: Vehicle, body_name: str, arm: Vec3) -> list[tuple[str
     """
     out = []
     for body in _chain(vehicle, vehicle.body(body_name)):
+        if isinstance(body, BeamBody):
+            out += _beam_columns(body, arm)
+            continue
         if not isinstance(body, RigidBody):
             raise TypeError(f"no kinematics for a body of kind {type(body).__name__}")
         for dof in body.dofs:
             out.append((dof.name, dof.axis if dof.kind == "slide" else _cross(dof.axis, arm)))
+    return out
+
+
+def _beam_columns(body: BeamBody, arm: Vec3) -> list[tuple[str, Vec3]]:
+    """(−z·φ_k'(x), 0, φ_k(x)) per mode at arm (x, y, z): the section at x translates by φ_k
+    and turns by −φ_k' about +y (plane sections normal to the bent axis)."""
+    L, rho_a = body.length, body.mass_per_length
+    out = []
+    for k, dof in enumerate(body.dofs, start=1):
+        phi, dphi = beam.shape(k, L, rho_a, arm[0]), beam.slope(k, L, rho_a, arm[0])
+        out.append((dof.name, (-arm[2] * dphi, 0.0, phi)))
     return out
 
 
@@ -120,7 +145,7 @@ def mass_matrix(vehicle: Vehicle) -> np.ndarray:
     index = dof_index(vehicle)
     M = np.zeros((len(index), len(index)))
     for body in vehicle.bodies:
-        if body.driven:
+        if body.driven or isinstance(body, BeamBody):
             continue
         if not isinstance(body, RigidBody) or body.parent is not None:
             raise TypeError(f"no mass matrix for body {body.name!r} of its kind")
@@ -130,4 +155,85 @@ def mass_matrix(vehicle: Vehicle) -> np.ndarray:
                 M[i, i] += body.mass
             else:
                 M[i, i] += _dot(body.inertia, tuple(x * x for x in dof.axis))
+    for body in vehicle.bodies:  # after the rigid bodies: their entries are summed as before
+        if isinstance(body, BeamBody):
+            M += _beam_mass(vehicle, body, index)
     return M
+
+
+def beam_residual(vehicle: Vehicle, body: BeamBody) -> tuple[float, float]:
+    """(Δm, ΔI) = (parent mass − ρA·L, parent pitch inertia − ρA·L³/12) in kg and kg·m²: what
+    the rigid parent holds beyond the uniform beam, concentrated at the beam's centre.
+
+    Raises
+    ------
+    ValueError
+        Either is negative (a beam heavier, or with more pitch inertia, than its body).
+    """
+    parent = vehicle.body(body.parent)
+    L, rho_a = body.length, body.mass_per_length
+    dm = parent.mass - rho_a * L
+    di = parent.inertia[1] - rho_a * L**3 / 12.0
+    if abs(dm) <= RESIDUAL_ROUNDING * parent.mass:
+        dm = 0.0
+    if abs(di) <= RESIDUAL_ROUNDING * parent.inertia[1]:
+        di = 0.0
+    if dm < 0.0:
+        raise ValueError(f"{body.name}: the beam's mass ρA·L = {rho_a * L:.6g} kg exceeds "
+                         f"{parent.name}'s mass {parent.mass:.6g} kg")
+    if di < 0.0:
+        raise ValueError(f"{body.name}: the uniform beam's pitch inertia ρA·L³/12 = "
+                         f"{rho_a * L**3 / 12.0:.6g} kg·m² exceeds {parent.name}'s "
+                         f"{parent.inertia[1]:.6g} kg·m²")
+    return dm, di
+
+
+def _beam_mass(vehicle: Vehicle, body: BeamBody, index: dict[str, int]) -> np.ndarray:
+    """The beam's part of M: the modal masses on the η diagonal, and the residual (Δm, ΔI) at
+    the centre, which couples the modes to the parent's rigid motion and to one another
+    (Δm·r_z r_zᵀ + ΔI·r_θ r_θᵀ with r_z, r_θ the centre's vertical displacement and rotation
+    about +y per coordinate); the parent's own rigid block already holds Δm and ΔI."""
+    n = len(index)
+    dm, di = beam_residual(vehicle, body)
+    L, rho_a = body.length, body.mass_per_length
+    r_z, r_theta = np.zeros(n), np.zeros(n)
+    for rigid in _chain(vehicle, vehicle.body(body.parent)):
+        for dof in rigid.dofs:
+            if dof.name in index:
+                r_z[index[dof.name]] = dof.axis[2] if dof.kind == "slide" else 0.0
+                r_theta[index[dof.name]] = dof.axis[1] if dof.kind == "hinge" else 0.0
+    modal = [index[d.name] for d in body.dofs]
+    for k, i in enumerate(modal, start=1):
+        r_z[i] = beam.shape(k, L, rho_a, 0.0)
+        r_theta[i] = -beam.slope(k, L, rho_a, 0.0)
+    out = dm * np.outer(r_z, r_z) + di * np.outer(r_theta, r_theta)
+    rigid_block = np.setdiff1d(np.arange(n), modal)
+    out[np.ix_(rigid_block, rigid_block)] = 0.0
+    out[modal, modal] += beam.MODAL_MASS
+    return out
+
+
+def beam_frequencies(body: BeamBody) -> np.ndarray:
+    """Free–free bending frequencies f_k (Hz) of the beam's modes, mode 1 first."""
+    return np.array([beam.frequency_hz(k, body.length, body.mass_per_length,
+                                       body.bending_stiffness)
+                     for k in range(1, len(body.dofs) + 1)])
+
+
+def body_stiffness_damping(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | None:
+    """The bodies' own stiffness and damping over q: each beam's modal stiffness ω_k²·m_k and
+    damping 2ζω_k·m_k on its η diagonal (N/m per unit η², m_k the modal mass); None for a
+    vehicle of rigid bodies (nothing to add)."""
+    beams = [b for b in vehicle.bodies if isinstance(b, BeamBody)]
+    if not beams:
+        return None
+    index = dof_index(vehicle)
+    K = np.zeros((len(index), len(index)))
+    C = np.zeros((len(index), len(index)))
+    for body in beams:
+        omega = 2.0 * np.pi * beam_frequencies(body)
+        for dof, w in zip(body.dofs, omega):
+            i = index[dof.name]
+            K[i, i] += beam.MODAL_MASS * w * w
+            C[i, i] += 2.0 * body.damping_ratio * w * beam.MODAL_MASS
+    return K, C

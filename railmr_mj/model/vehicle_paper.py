@@ -14,19 +14,27 @@ CG, car CG hcs above that. Element order is part of the model (the MuJoCo tendon
 numbering and the analytic summation order): secondary verticals, then per truck and side the
 secondary longitudinal and lateral, then per wheel the primary vertical, longitudinal and
 lateral, then the MR dampers.
+
+With ``[flexible_car_body] modes`` > 0 the car body also bends: a
+:class:`~railmr_mj.model.vehicle.BeamBody` ``car_body_flex`` on the rigid car body, added after
+the wheelsets (so q keeps its nine coordinates first, then η_1 … η_n), carries the car-side ends
+of the secondary elements and MR dampers, the passenger sites and the car's box; the rigid car
+body keeps its centre site (docs/model.md §6). With modes = 0 the vehicle is the paper's, bit
+for bit.
 """
 
 from __future__ import annotations
 
 import functools
 
-from railmr_mj.model.params import Params
+from railmr_mj.model.params import Params, ParamsError
 from railmr_mj.model.vehicle import (
     ROLL_AXIS,
     X_AXIS,
     Y_AXIS,
     Z_AXIS,
     Attachment,
+    BeamBody,
     DamperDevice,
     Dof,
     Geom,
@@ -47,6 +55,7 @@ __all__ = [
     "paper_vehicle",
     "STANDARD_GRAVITY",
     "CAR_BODY",
+    "CAR_BODY_FLEX",
     "TRUCK_BODY",
     "TRUCK_TAG",
     "DAMPERS",
@@ -59,6 +68,7 @@ __all__ = [
 STANDARD_GRAVITY = 9.81  # m/s², for the static loads a gravity-on model carries
 
 CAR_BODY = "car_body"
+CAR_BODY_FLEX = "car_body_flex"  # the car body's bending (a BeamBody), when it has modes
 TRUCK_BODY = {1: "truck_leading", 2: "truck_trailing"}
 TRUCK_TAG = {1: "l", 2: "t"}
 DAMPERS = ("lr", "ll", "tr", "tl")
@@ -94,10 +104,13 @@ def _rigid_dofs(coord: tuple[str, str, str], joint_prefix: str, what: str) -> tu
             Dof(theta, f"{joint_prefix}_roll", "hinge", ROLL_AXIS, f"{what} roll"))
 
 
-def _car_body(params: Params, h: _Heights) -> RigidBody:
+def _car_body(params: Params, h: _Heights) -> tuple[RigidBody, BeamBody | None]:
+    """The rigid car body and, with bending modes, its :class:`BeamBody` (else None), which
+    then holds the passenger sites and the box."""
     v, geo, pas = params.vehicle, params.geometry, params.passenger
     origin = (0.0, 0.0, h.car)
-    sites = [Site("car_center", (0.0, 0.0, 0.0), origin)]
+    centre = Site("car_center", (0.0, 0.0, 0.0), origin)
+    sites = []
     for tag, sx, sy in PASSENGERS:  # front +x, right −y (docs/model.md §1.7)
         sites.append(Site(f"passenger_{tag}", (sx * pas.xd, -sy * pas.yd, pas.zd),
                           (sx * pas.xd, -sy * pas.yd, h.car + pas.zd)))
@@ -106,9 +119,18 @@ def _car_body(params: Params, h: _Heights) -> RigidBody:
                "car", pos=(0.0, 0.0, -v.hcs + geo.car_height / 2))
     # Yaw is no DOF and no parameter: Iz = Ix + Iy is an arbitrary valid value (triangle
     # inequality), needed only because a body has three principal moments.
-    return RigidBody(CAR_BODY, origin, v.mc, (v.Icx, v.Icy, v.Icx + v.Icy),
-                     _rigid_dofs(("zc", "phic", "thetac"), "car", "car"),
-                     sites=tuple(sites), geoms=(box,))
+    dofs = _rigid_dofs(("zc", "phic", "thetac"), "car", "car")
+    inertia = (v.Icx, v.Icy, v.Icx + v.Icy)
+    flex = params.flexible_car_body
+    if flex.modes == 0:
+        return RigidBody(CAR_BODY, origin, v.mc, inertia, dofs, sites=(centre, *sites),
+                         geoms=(box,)), None
+    modal = tuple(Dof(f"eta{k}", f"car_bending_{k}", "modal", Z_AXIS, f"car bending {k}")
+                  for k in range(1, flex.modes + 1))
+    bending = BeamBody(CAR_BODY_FLEX, CAR_BODY, origin, flex.beam_length(geo),
+                       flex.beam_mass_per_length(v, geo), flex.EI, flex.damping_ratio, modal,
+                       sites=tuple(sites), geoms=(box,))
+    return RigidBody(CAR_BODY, origin, v.mc, inertia, dofs, sites=(centre,)), bending
 
 
 def _truck(params: Params, h: _Heights, t: int) -> RigidBody:
@@ -165,10 +187,11 @@ def _static_loads(params: Params) -> tuple[float, float]:
     return f_secondary, f_primary
 
 
-def _secondary(params: Params, h: _Heights, csz: float) -> list[SpringDamper]:
+def _secondary(params: Params, h: _Heights, csz: float, car: str) -> list[SpringDamper]:
     """At (±l, ±ds): the four verticals (truck to car), then per truck and side the
     longitudinal and lateral elements in the secondary plane (hcs below the car CG, hts above
-    the truck CG), measured truck minus car (direction −x, −y) as the paper's equations do."""
+    the truck CG), measured truck minus car (direction −x, −y) as the paper's equations do.
+    ``car`` is the body of their car-side ends (the rigid car body, or its bending)."""
     v, truck_x = params.vehicle, _truck_x(params)
     f_sec, _ = _static_loads(params)
     out = []
@@ -176,7 +199,7 @@ def _secondary(params: Params, h: _Heights, csz: float) -> list[SpringDamper]:
         for side, sy in SIDES:
             tag, truck = f"{TRUCK_TAG[t]}{side}", TRUCK_BODY[t]
             line = Line(Attachment(truck, (0.0, -sy * v.ds, v.hts), "truck"),
-                        Attachment(CAR_BODY, (truck_x[t], -sy * v.ds, -v.hcs), "car"),
+                        Attachment(car, (truck_x[t], -sy * v.ds, -v.hcs), "car"),
                         Z_AXIS, (truck_x[t], -sy * v.ds, h.secondary))
             out.append(SpringDamper(f"secondary_vertical_{tag}", "secondary", line, v.ksz, csz,
                                     f_sec))
@@ -184,7 +207,7 @@ def _secondary(params: Params, h: _Heights, csz: float) -> list[SpringDamper]:
         for side, sy in SIDES:
             tag, truck = f"{TRUCK_TAG[t]}{side}", TRUCK_BODY[t]
             ends = (Attachment(truck, (0.0, -sy * v.ds, v.hts), "truck"),
-                    Attachment(CAR_BODY, (truck_x[t], -sy * v.ds, -v.hcs), "car"))
+                    Attachment(car, (truck_x[t], -sy * v.ds, -v.hcs), "car"))
             point = (truck_x[t], -sy * v.ds, h.secondary)
             for kind, axis, k, c in (("longitudinal", X_AXIS, v.ksx, v.csx),
                                      ("lateral", Y_AXIS, v.ksy, v.csy)):
@@ -262,6 +285,26 @@ def _scene(params: Params, h: _Heights) -> Scene:
     return Scene(tuple(geoms), (0.0, 0.0, 4 * h.car), r)
 
 
+def _check_beam(params: Params, bending: BeamBody) -> None:
+    """The beam must fit its car body: no heavier than mc and with no more pitch inertia than
+    Icy (the rest of the car body's mass sits at its centre, docs/model.md §6), and long enough
+    to reach the secondary suspension and the passenger points."""
+    v, p = params.vehicle, params.passenger
+    L, rho_a = bending.length, bending.mass_per_length
+    where = "[flexible_car_body]"
+    if rho_a * L > v.mc * (1 + 1e-9):
+        raise ParamsError(f"{where} mass_per_length × length = {rho_a * L:.6g} kg exceeds the car "
+                          f"body's mass mc = {v.mc:.6g} kg")
+    if rho_a * L**3 / 12 > v.Icy * (1 + 1e-9):
+        raise ParamsError(f"{where}: a uniform beam of {rho_a * L:.6g} kg over {L:.6g} m has pitch "
+                          f"inertia {rho_a * L**3 / 12:.6g} kg·m², more than the car body's Icy = "
+                          f"{v.Icy:.6g} kg·m²; give a shorter length or a smaller mass_per_length")
+    reach = max(v.l, p.xd)
+    if L / 2 < reach:
+        raise ParamsError(f"{where} length = {L:.6g} m does not reach the secondary suspension "
+                          f"and passenger points at ±{reach:.6g} m")
+
+
 @functools.lru_cache(maxsize=64)
 def paper_vehicle(params: Params, config: str = "passive", wheelset_input: str = "paper") -> Vehicle:
     """The paper's vehicle for ``params`` (immutable, cached per argument set).
@@ -279,13 +322,19 @@ def paper_vehicle(params: Params, config: str = "passive", wheelset_input: str =
     if wheelset_input not in ("paper", "rigid"):
         raise ValueError(f"wheelset_input must be 'paper' or 'rigid', got {wheelset_input!r}")
     h = _Heights(params)
-    bodies: list = [_car_body(params, h), _truck(params, h, 1), _truck(params, h, 2)]
+    car, bending = _car_body(params, h)
+    bodies: list = [car, _truck(params, h, 1), _truck(params, h, 2)]
     for j in WHEELSETS:
         bodies.extend(_wheelset(params, h, j))
+    car_side = CAR_BODY
+    if bending is not None:  # last: q = [the nine of §1.1, η_1 … η_n]
+        _check_beam(params, bending)
+        bodies.append(bending)
+        car_side = CAR_BODY_FLEX
     csz = params.vehicle.csz if config == "passive" else 0.0
-    secondary = _secondary(params, h, csz)
+    secondary = _secondary(params, h, csz, car_side)
     elements = secondary + _primary(params, h) + _dampers(secondary[:4])
-    passengers = tuple(PassengerPoint(tag, CAR_BODY, f"passenger_{tag}")
+    passengers = tuple(PassengerPoint(tag, car_side, f"passenger_{tag}")
                        for tag, _sx, _sy in PASSENGERS)
     return Vehicle("liao_wang_2003", tuple(bodies), tuple(elements),
                    _track(params, wheelset_input), _sensors(), passengers, _scene(params, h),

@@ -21,7 +21,7 @@ from controllers.passive import ConstantVoltage
 from railmr_mj.messages import unknown_name
 from railmr_mj.metric_registry import evaluate
 from railmr_mj.model.analytic import check_wheelset_input
-from railmr_mj.model.params import Params
+from railmr_mj.model.params import Params, ParamsError
 from railmr_mj.model.track import RailProfile
 from railmr_mj.sim.devices import DEVICES, Device, DeviceError, make_device
 from railmr_mj.vocabulary import STATE_NAMES
@@ -127,6 +127,9 @@ class Scenario:
         if self.mode not in SCENARIO_MODES:
             raise ValueError(unknown_name("mode", self.mode, SCENARIO_MODES))
         check_wheelset_input(self.wheelset_input)
+        if self.params.flexible_car_body.modes:  # the engines' runs are the rigid 9-DOF vehicle's
+            raise ParamsError("[flexible_car_body] modes > 0: no engine runs a flexible car body "
+                              "yet (railmr matrices and railmr modes show it); set modes = 0")
         for name in ("duration", "dt", "damper_substep"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
