@@ -31,6 +31,15 @@ How each kind is realised (the rules this module owns; none of them enters the l
 - A damper device is a tendon without stiffness or damping through its line's sites (shared
   with the spring–damper on the same line) and a unit-gain motor on it (``mr_lr`` … on
   ``mr_damper_lr`` … for the paper vehicle).
+- A bending body (:class:`~railmr_mj.model.vehicle.BeamBody`) is not given its modes: it is
+  discretised independently, as a chain of ``beam_segments`` (odd, :data:`BEAM_SEGMENTS`) equal
+  rigid segments of length ℓ = L/N along x, the middle one its rigid parent's body, the others
+  children of their inner neighbour on a hinge about +y at their shared face, with a rotational
+  spring EI/ℓ and a damper 2ζ/ω_1·EI/ℓ (stiffness-proportional: the beam's ζ in its first mode,
+  more above it). Each segment has the beam's mass ρA·ℓ and pitch inertia ρA·ℓ³/12 (roll
+  inertia: the parent's share ℓ/L); the parent's mass and pitch inertia beyond the uniform
+  beam's sit on the middle segment, as in the analytic model. A site or line end on the beam
+  goes to the segment under its x; a box is cut into one box per segment (docs/model.md §6).
 
 The order in which elements are added is part of the model: MuJoCo numbers bodies, sites and
 tendons in the order they are added (per body, for sites), and
@@ -47,6 +56,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from railmr_mj.model.analytic import check_wheelset_input
 from railmr_mj.model.params import Params, default_params
@@ -55,11 +65,13 @@ from railmr_mj.model.vehicle import (
     DamperDevice,
     Geom,
     Line,
+    BeamBody,
     RigidBody,
     SpringDamper,
     Vec3,
     Vehicle,
 )
+from railmr_mj.model.vehicle_kinematics import beam_frequencies, beam_residual
 from railmr_mj.model.vehicle_paper import (
     DAMPERS,
     STANDARD_GRAVITY,
@@ -82,6 +94,7 @@ __all__ = [
     "WHEELSETS",
     "TRUCK_BODY",
     "TIMESTEP",
+    "BEAM_SEGMENTS",
 ]
 
 # --- Modelling constants (not parameters of the paper; none of them enters the linear model) ---
@@ -101,6 +114,12 @@ HORIZONTAL_SITE_SPACING = 0.5  # m
 
 # DAMPERS, WHEELSETS and TRUCK_BODY are the paper vehicle's names (model/vehicle_paper.py),
 # re-exported for the modules that import them from here.
+
+# Segments of a bending body's chain: the convergence study (benchmarks/
+# bench_flexible_convergence.py, docs/model.md §6) gives errors of 0.0007, 0.006 and 0.026 % in
+# the free–free f1, f2, f3 at 15 (order 4 in 1/N), and 15 is the largest odd N whose highest
+# frequency (668 Hz: |λ|·dt = 2.1) stays inside RK4's stability limit (2.83) at TIMESTEP.
+BEAM_SEGMENTS = 15
 
 PAPER_MJCF = Path("mjcf") / "liao_wang_2003.xml"
 
@@ -139,6 +158,10 @@ class _Build:
     line_sites : dict
         The (a, b) sites of each vertical line added so far, so that a damper device on the
         line of a spring–damper wraps the same sites.
+    beam_segments : int
+        Segments of each bending body's chain (odd).
+    segments : dict[str, list[tuple[float, float, mujoco.MjsBody, Vec3]]]
+        For each bending body: its segments' x range (m, world), MuJoCo body and origin.
     """
 
     spec: mujoco.MjSpec
@@ -148,12 +171,20 @@ class _Build:
     bodies: dict[str, mujoco.MjsBody] = field(default_factory=dict)
     classes: dict[str, mujoco.MjsDefault] = field(default_factory=dict)
     line_sites: dict[tuple, tuple[str, str]] = field(default_factory=dict)
+    beam_segments: int = 1
+    segments: dict[str, list[tuple[float, float, mujoco.MjsBody, Vec3]]] = field(default_factory=dict)
 
     def site(self, body: str, name: str, world: Vec3) -> str:
-        """Add a site at the world point ``world`` (m, design geometry) to ``body``."""
-        o = self.origin[body]
+        """Add a site at the world point ``world`` (m, design geometry) to ``body`` (on a
+        bending body: to the segment under its x, the end segment beyond the ends)."""
+        if body in self.segments:
+            chain = self.segments[body]
+            _lo, _hi, mj, o = next((seg for seg in chain if seg[0] <= world[0] < seg[1]),
+                                   min(chain, key=lambda seg: abs(seg[0] + seg[1] - 2 * world[0])))
+        else:
+            mj, o = self.bodies[body], self.origin[body]
         pos = [world[0] - o[0], world[1] - o[1], world[2] - o[2]]
-        self.bodies[body].add_site(name=name, pos=pos)
+        mj.add_site(name=name, pos=pos)
         return name
 
     def tendon(self, name: str, cls: str, k: float, c: float, rest: float,
@@ -256,6 +287,9 @@ def _add_body(b: _Build, body: Body) -> None:
     driven body gets a placeholder mass with gravity compensation and a huge armature (its
     motion is the engine's, see the module docstring).
     """
+    if isinstance(body, BeamBody):
+        _add_beam(b, body)
+        return
     if not isinstance(body, RigidBody):
         raise TypeError(f"the MuJoCo builder has no rule for a body of kind {type(body).__name__}")
     if body.driven:
@@ -280,6 +314,58 @@ def _add_body(b: _Build, body: Body) -> None:
     b.bodies[body.name] = mj
     for s in body.sites:
         b.site(body.name, s.name, s.world)
+
+
+def _add_beam(b: _Build, body: BeamBody) -> None:
+    """A bending body as a chain of rigid segments (the module docstring): the middle segment
+    is the parent's MuJoCo body (its inertia becomes the middle segment's), the others hang
+    from it outward on spring–damper hinges about +y."""
+    n = b.beam_segments
+    if n < 1 or n % 2 == 0:
+        raise ValueError(f"beam_segments must be odd and >= 1 (a middle segment on the centre), got {n}")
+    parent = b.vehicle.body(body.parent)
+    if not isinstance(parent, RigidBody) or body.origin != parent.origin:
+        raise ValueError(f"bending body {body.name!r} must ride on a rigid body at its origin")
+    if any(d.axis != (0.0, 0.0, 1.0) for d in body.dofs):
+        raise ValueError(f"bending body {body.name!r}: only vertical bending has a MuJoCo rule")
+    ell = body.length / n
+    mass, pitch = body.mass_per_length * ell, body.mass_per_length * ell**3 / 12.0
+    roll = parent.inertia[0] / n
+    dm, di = beam_residual(b.vehicle, body)
+    k = body.bending_stiffness / ell
+    c = 2.0 * body.damping_ratio / (2.0 * np.pi * beam_frequencies(body)[0]) * k if body.dofs else 0.0
+    middle = b.bodies[body.parent]
+    middle.mass = mass + dm
+    middle.inertia = [roll, pitch + di, roll + pitch + di]
+    o = body.origin
+    chain = [(o[0] - ell / 2, o[0] + ell / 2, middle, o)]
+    boxes = [g for g in body.geoms if g.kind == "box"]
+    for g in boxes:
+        _add_geom(middle, _segment_box(g, ell, g.name))
+    for side, tag in ((+1.0, "f"), (-1.0, "r")):
+        inner = middle
+        for j in range(1, (n - 1) // 2 + 1):
+            seg = f"{body.name}_{tag}{j}"
+            mj = inner.add_body(name=seg, pos=[side * ell, 0.0, 0.0], mass=mass,
+                                inertia=[roll, pitch, roll + pitch], ipos=[0.0, 0.0, 0.0],
+                                explicitinertial=True)
+            mj.add_joint(name=f"{seg}_hinge", type=mujoco.mjtJoint.mjJNT_HINGE,
+                         axis=[0.0, 1.0, 0.0], pos=[-side * ell / 2, 0.0, 0.0],
+                         stiffness=k, damping=c)
+            for g in boxes:
+                _add_geom(mj, _segment_box(g, ell, f"{g.name}_{tag}{j}"))
+            x = o[0] + side * j * ell
+            chain.append((x - ell / 2, x + ell / 2, mj, (x, o[1], o[2])))
+            inner = mj
+    b.segments[body.name] = sorted(chain, key=lambda seg: seg[0])
+    for s in body.sites:
+        b.site(body.name, s.name, s.world)
+
+
+def _segment_box(g: Geom, ell: float, name: str) -> Geom:
+    """One segment's slice (length ℓ, m) of a box along the beam."""
+    return Geom(name, "box", (ell / 2, g.size[1], g.size[2]), g.material,
+                pos=(0.0, *(g.pos or (0.0, 0.0, 0.0))[1:]))
 
 
 def _is_vertical(line: Line) -> bool:
@@ -368,15 +454,18 @@ def _add_sensors(b: _Build) -> None:
 ELEMENT_RULES = {SpringDamper: _add_spring_damper, DamperDevice: _add_device_line}
 
 
-def spec_from_vehicle(vehicle: Vehicle, gravity: bool = False) -> mujoco.MjSpec:
+def spec_from_vehicle(vehicle: Vehicle, gravity: bool = False,
+                      beam_segments: int = BEAM_SEGMENTS) -> mujoco.MjSpec:
     """The description as a :class:`mujoco.MjSpec` (not compiled).
 
     Bodies first, in the description's order (it is the body and joint numbering); then the
     elements, whose sites join them, in order (the tendon numbering); then one motor per
-    damper device and the sensors.
+    damper device and the sensors. ``beam_segments`` (odd) is the chain of each bending body;
+    a vehicle of rigid bodies does not depend on it.
     """
     b = _Build(spec=mujoco.MjSpec(), vehicle=vehicle, gravity=gravity,
-               origin={body.name: body.origin for body in vehicle.bodies})
+               origin={body.name: body.origin for body in vehicle.bodies},
+               beam_segments=beam_segments)
     _set_options(b.spec, vehicle.name, gravity)
     _add_defaults(b)
     _add_assets(b.spec)

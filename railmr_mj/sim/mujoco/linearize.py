@@ -24,9 +24,12 @@ import numpy as np
 
 from railmr_mj.model import analytic
 from railmr_mj.model.params import Params
+from railmr_mj.model.vehicle import Vehicle
+from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, spec_from_vehicle
 from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_qpos
 
-__all__ = ["mujoco_matrices", "mujoco_modes", "generalized_force"]
+__all__ = ["mujoco_matrices", "mujoco_modes", "generalized_force", "free_matrices",
+           "free_frequencies"]
 
 # Central-difference steps: the forces are smooth in q with geometric curvature on length
 # scales ≳ 0.2 m (site spacings, lever arms), so the truncation error is ~(h/0.2 m)² and the
@@ -137,3 +140,41 @@ def mujoco_modes(params: Params, config: str = "passive", wheelset_input: str = 
     """Modes of the MuJoCo-recovered matrices, in the structure of :func:`analytic.modes`."""
     mat = mujoco_matrices(params, config, wheelset_input)
     return analytic.modes(analytic.state_space(mat), mat)
+
+
+def free_matrices(model: mujoco.MjModel, driven_joints: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K over every DOF of ``model`` but the joints ``driven_joints`` (held at rest), in
+    MuJoCo's DOF order, about qpos0 at rest: ``mj_fullM`` and central differences of
+    ``qfrc_smooth``. For a model whose DOFs are not the paper's nine (a bending car body's
+    chain, docs/model.md §6); every joint must be a slide or a hinge (one qpos per DOF)."""
+    driven = {int(model.jnt_dofadr[model.joint(n).id]) for n in driven_joints}
+    dofs = np.array([d for d in range(model.nv) if d not in driven], dtype=int)
+    qadr = np.array([model.jnt_qposadr[model.dof_jntid[d]] for d in dofs], dtype=int)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+
+    def force(index: np.ndarray, i: int, h: float) -> np.ndarray:
+        mujoco.mj_resetData(model, data)
+        target = data.qpos if index is qadr else data.qvel
+        target[index[i]] += h
+        mujoco.mj_forward(model, data)
+        return data.qfrc_smooth[dofs].copy()
+
+    n = len(dofs)
+    K, C = np.zeros((n, n)), np.zeros((n, n))
+    for i in range(n):
+        K[:, i] = -(force(qadr, i, STEP_Q) - force(qadr, i, -STEP_Q)) / (2 * STEP_Q)
+        C[:, i] = -(force(dofs, i, STEP_QD) - force(dofs, i, -STEP_QD)) / (2 * STEP_QD)
+    return full[np.ix_(dofs, dofs)].copy(), C, K
+
+
+def free_frequencies(vehicle: Vehicle, beam_segments: int = BEAM_SEGMENTS) -> np.ndarray:
+    """Undamped natural frequencies (Hz, ascending) of the MuJoCo model of ``vehicle`` (gravity
+    off, wheelsets held): √eig(K, M)/2π of :func:`free_matrices`, K symmetrised (it is
+    symmetric to the differences' rounding)."""
+    model = spec_from_vehicle(vehicle, gravity=False, beam_segments=beam_segments).compile()
+    M, _C, K = free_matrices(model, tuple(d.joint for d in vehicle.driven_dofs))
+    lam = np.linalg.eigvals(np.linalg.solve(M, 0.5 * (K + K.T))).real
+    return np.sort(np.sqrt(np.clip(lam, 0.0, None))) / (2.0 * np.pi)
