@@ -1,4 +1,4 @@
-"""Convergence study of the MuJoCo chain that discretises the flexible car body (docs/model.md §6).
+"""Convergence study of the MuJoCo chain that discretises the flexible car body (docs/model.md §9).
 
 The MuJoCo engine does not use the beam's mode shapes: it cuts the car body into N rigid
 segments joined by hinges with rotational springs EI/ℓ (railmr_mj/sim/mujoco/builder.py). This

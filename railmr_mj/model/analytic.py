@@ -256,7 +256,7 @@ def passenger_matrix(params: Params) -> np.ndarray:
 
 def _coordinates(n: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """Names and labels of n coordinates: the nine of docs/model.md §1.1, then the flexible car
-    body's modal coordinates η_k ("car bending k", docs/model.md §6)."""
+    body's modal coordinates η_k ("car bending k", docs/model.md §9)."""
     extra = range(1, n - len(COORDINATES) + 1)
     return (COORDINATES + tuple(f"eta{k}" for k in extra),
             COORDINATE_LABELS + tuple(f"car bending {k}" for k in extra))

@@ -1,7 +1,7 @@
 """The free–free uniform Euler–Bernoulli beam: bending frequencies and mass-normalised mode shapes.
 
 Pure functions of the beam's length L (m), mass per length ρA (kg/m) and bending stiffness EI
-(N·m²), with x measured from the beam's centre (−L/2 ≤ x ≤ L/2); docs/model.md §6.
+(N·m²), with x measured from the beam's centre (−L/2 ≤ x ≤ L/2); docs/model.md §9.
 
 Mode k (k = 1, 2, …) has β_kL the k-th positive root of cos βL · cosh βL = 1 other than 0
 (4.7300, 7.8532, 10.9956, …) and frequency f_k = (β_kL)²/(2πL²)·√(EI/ρA). Odd k are symmetric

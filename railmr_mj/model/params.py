@@ -229,7 +229,7 @@ class SemiactiveLawParams:
 
 @dataclass(frozen=True)
 class FlexibleCarBodyParams:
-    """Vertical bending of the car body (docs/model.md §6): a free–free uniform Euler–Bernoulli
+    """Vertical bending of the car body (docs/model.md §9): a free–free uniform Euler–Bernoulli
     beam superposed on the rigid car body. ``modes`` = 0 (the default) is the rigid car body;
     EI N·m², length m, mass per length kg/m, damping ratio dimensionless; ``length`` = 0 means
     the geometry's ``car_length``, ``mass_per_length`` = 0 means mc/length."""

@@ -6,7 +6,7 @@ The description says what the vehicle is, not how an engine computes it:
   or a hinge about an axis through the body's origin. A body is *free* (its DOFs are
   coordinates of q) or *driven* (its DOFs follow the track, :class:`WheelsetInput`). A
   :class:`BeamBody` is the vertical bending of a rigid body it rides on: its DOFs are the
-  modal coordinates of a free–free beam (docs/model.md §6);
+  modal coordinates of a free–free beam (docs/model.md §9);
 - **elements** between two attachment points on a line of action (:class:`Line`): a linear
   spring and viscous damper in parallel (:class:`SpringDamper`, one of k, c may be 0) or a
   damper device (:class:`DamperDevice`, the slot the MR damper fills: a force u along the line
@@ -164,7 +164,7 @@ class BeamBody:
     normal to the bent axis. φ_k are the mass-normalised shapes of
     :mod:`railmr_mj.model.beam`. The beam carries the parent's mass distribution: uniform ρA
     over L, and what the parent's mass and pitch inertia hold beyond the uniform beam's
-    (ρA·L, ρA·L³/12) concentrated at the centre (docs/model.md §6); so the rigid motions keep
+    (ρA·L, ρA·L³/12) concentrated at the centre (docs/model.md §9); so the rigid motions keep
     the parent's mass and inertia.
 
     Attributes

@@ -9,7 +9,7 @@ rows (:func:`railmr_mj.model.analytic.build_matrices`).
 
 A :class:`~railmr_mj.model.vehicle.BeamBody` adds its modal DOFs: a point at (x, y, z) from its
 origin moves by (−z·φ_k'(x), 0, φ_k(x)) per unit η_k; its mass matrix block and its own modal
-stiffness and damping (:func:`body_stiffness_damping`) are the beam's (docs/model.md §6).
+stiffness and damping (:func:`body_stiffness_damping`) are the beam's (docs/model.md §9).
 
 The arithmetic is written out per component rather than left to a BLAS call: with axes of
 0 and ±1 every product is exact, so a row is bit for bit the closed form the parameters give

@@ -19,7 +19,7 @@ With ``[flexible_car_body] modes`` > 0 the car body also bends: a
 :class:`~railmr_mj.model.vehicle.BeamBody` ``car_body_flex`` on the rigid car body, added after
 the wheelsets (so q keeps its nine coordinates first, then η_1 … η_n), carries the car-side ends
 of the secondary elements and MR dampers, the passenger sites and the car's box; the rigid car
-body keeps its centre site (docs/model.md §6). With modes = 0 the vehicle is the paper's, bit
+body keeps its centre site (docs/model.md §9). With modes = 0 the vehicle is the paper's, bit
 for bit.
 """
 
@@ -287,7 +287,7 @@ def _scene(params: Params, h: _Heights) -> Scene:
 
 def _check_beam(params: Params, bending: BeamBody) -> None:
     """The beam must fit its car body: no heavier than mc and with no more pitch inertia than
-    Icy (the rest of the car body's mass sits at its centre, docs/model.md §6), and long enough
+    Icy (the rest of the car body's mass sits at its centre, docs/model.md §9), and long enough
     to reach the secondary suspension and the passenger points."""
     v, p = params.vehicle, params.passenger
     L, rho_a = bending.length, bending.mass_per_length

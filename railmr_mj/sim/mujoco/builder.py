@@ -39,7 +39,7 @@ How each kind is realised (the rules this module owns; none of them enters the l
   more above it). Each segment has the beam's mass ρA·ℓ and pitch inertia ρA·ℓ³/12 (roll
   inertia: the parent's share ℓ/L); the parent's mass and pitch inertia beyond the uniform
   beam's sit on the middle segment, as in the analytic model. A site or line end on the beam
-  goes to the segment under its x; a box is cut into one box per segment (docs/model.md §6).
+  goes to the segment under its x; a box is cut into one box per segment (docs/model.md §9).
 
 The order in which elements are added is part of the model: MuJoCo numbers bodies, sites and
 tendons in the order they are added (per body, for sites), and
@@ -116,7 +116,7 @@ HORIZONTAL_SITE_SPACING = 0.5  # m
 # re-exported for the modules that import them from here.
 
 # Segments of a bending body's chain: the convergence study (benchmarks/
-# bench_flexible_convergence.py, docs/model.md §6) gives errors of 0.0007, 0.006 and 0.026 % in
+# bench_flexible_convergence.py, docs/model.md §9) gives errors of 0.0007, 0.006 and 0.026 % in
 # the free–free f1, f2, f3 at 15 (order 4 in 1/N), and 15 is the largest odd N whose highest
 # frequency (668 Hz: |λ|·dt = 2.1) stays inside RK4's stability limit (2.83) at TIMESTEP.
 BEAM_SEGMENTS = 15

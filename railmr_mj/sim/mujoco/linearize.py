@@ -146,7 +146,7 @@ def free_matrices(model: mujoco.MjModel, driven_joints: tuple[str, ...]) -> tupl
     """M, C, K over every DOF of ``model`` but the joints ``driven_joints`` (held at rest), in
     MuJoCo's DOF order, about qpos0 at rest: ``mj_fullM`` and central differences of
     ``qfrc_smooth``. For a model whose DOFs are not the paper's nine (a bending car body's
-    chain, docs/model.md §6); every joint must be a slide or a hinge (one qpos per DOF)."""
+    chain, docs/model.md §9); every joint must be a slide or a hinge (one qpos per DOF)."""
     driven = {int(model.jnt_dofadr[model.joint(n).id]) for n in driven_joints}
     dofs = np.array([d for d in range(model.nv) if d not in driven], dtype=int)
     qadr = np.array([model.jnt_qposadr[model.dof_jntid[d]] for d in dofs], dtype=int)

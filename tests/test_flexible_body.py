@@ -1,0 +1,245 @@
+"""The flexible car body (docs/model.md §9): the free–free beam of the analytic engine and the
+MuJoCo chain that discretises it independently, checked against closed forms and each other.
+
+Everything here is eigenvalues, linear solves or short runs (the whole file costs a few
+seconds): the frequencies against f_k = (β_kL)²/(2πL²)·√(EI/ρA), the chain's convergence order,
+the two engines' agreement at the default N, the rigid limit, the static midspan deflection on
+the two bogie supports, and energy conservation with no damping anywhere.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+from railmr_mj.model import analytic, beam
+from railmr_mj.model.params import ParamsError, default_params, load_params
+from railmr_mj.model.vehicle import BeamBody
+from railmr_mj.model.vehicle_kinematics import dof_index, point_columns
+from railmr_mj.model.vehicle_paper import CAR_BODY_FLEX, paper_vehicle
+from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, build_mjcf, spec_from_vehicle
+from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices
+
+EXAMPLE = "examples/flexible_car_body.toml"
+RIGID = 9  # the nine rigid coordinates: the lowest frequencies, then the bending modes
+G = 9.81  # m/s²
+NO_DAMPING = {"vehicle": dict.fromkeys(("cpx", "cpy", "cpz", "csx", "csy", "csz"), 0.0),
+              "flexible_car_body": {"damping_ratio": 0.0}}
+
+
+def example(**flex):
+    p = load_params(EXAMPLE)
+    return p.replace("flexible_car_body", **flex) if flex else p
+
+
+def soft_uniform(soft: float = 1e-6):
+    """The example car body as an exact uniform beam (Icy = mc·L²/12) on a suspension ``soft``
+    times the paper's stiffness: its bending modes are the free–free beam's."""
+    p = example()
+    v, L = p.vehicle, p.flexible_car_body.length
+    return p.replace("vehicle", Icy=v.mc * L**2 / 12, **{k: getattr(v, k) * soft for k in
+                                                       ("ksx", "ksy", "ksz", "kpx", "kpy", "kpz")})
+
+
+def closed_form(p, n: int = 3) -> np.ndarray:
+    f = p.flexible_car_body
+    L, rho_a = f.beam_length(p.geometry), f.beam_mass_per_length(p.vehicle, p.geometry)
+    return np.array([(beam.beta_l(k) ** 2) / (2 * np.pi * L**2) * np.sqrt(f.EI / rho_a)
+                     for k in range(1, n + 1)])
+
+
+def analytic_frequencies(p) -> np.ndarray:
+    """Undamped frequencies (Hz, ascending) of the analytic engine's M, K."""
+    mat = analytic.build_matrices(p)
+    return np.sort(np.sqrt(np.clip(sl.eigh(mat.K, mat.M, eigvals_only=True), 0, None))) / (2 * np.pi)
+
+
+# --- the beam ---------------------------------------------------------------------------------
+
+def test_beta_l_are_the_free_free_roots():
+    assert [round(beam.beta_l(k), 4) for k in (1, 2, 3)] == [4.7300, 7.8532, 10.9956]
+    for k in range(1, 11):  # cos βL·cosh βL = 1 to rounding, for every allowed mode
+        b = beam.beta_l(k)
+        assert abs(np.cos(b) - 1 / np.cosh(b)) < 1e-14
+
+
+def test_shapes_are_mass_normalised_and_carry_no_rigid_motion():
+    L, rho_a = 27.3, 1450.5
+    x, w = np.polynomial.legendre.leggauss(200)
+    x, w = 0.5 * L * x, 0.5 * L * w
+    phi = np.array([[beam.shape(k, L, rho_a, xi) for xi in x] for k in (1, 2, 3, 4)])
+    gram = rho_a * (phi * w) @ phi.T
+    np.testing.assert_allclose(gram, np.eye(4), atol=1e-9)
+    np.testing.assert_allclose(phi @ w, 0.0, atol=1e-9)  # no translation
+    np.testing.assert_allclose(phi @ (w * x), 0.0, atol=1e-8)  # no rotation
+    # the free ends: |φ| = 2/√(ρA·L) (the textbook normalisation's 2), slope from the shape
+    assert abs(beam.shape(1, L, rho_a, L / 2)) * np.sqrt(rho_a * L) == pytest.approx(2.0, rel=1e-12)
+    h = 1e-5
+    for k in (1, 2, 3):
+        fd = (beam.shape(k, L, rho_a, 3.0 + h) - beam.shape(k, L, rho_a, 3.0 - h)) / (2 * h)
+        assert beam.slope(k, L, rho_a, 3.0) == pytest.approx(fd, rel=1e-7)
+
+
+# --- frequencies ------------------------------------------------------------------------------
+
+def test_analytic_free_free_frequencies_match_the_closed_form():
+    p = soft_uniform()
+    f = analytic_frequencies(p)[RIGID:RIGID + 3]
+    exact = closed_form(p)
+    np.testing.assert_allclose(f, exact, rtol=5e-3)  # the issue's 0.5 %; measured < 1e-6
+    assert exact[0] == pytest.approx(10.0, rel=1e-3)  # the example's f1 ≈ 10 Hz
+
+
+def test_chain_converges_to_the_beam_at_order_four():
+    p = soft_uniform()
+    exact = closed_form(p)
+    err = {n: np.abs(free_frequencies(paper_vehicle(p), n)[RIGID:RIGID + 3] / exact - 1)
+           for n in (5, 9, 15)}
+    assert np.all(err[5] > err[9]) and np.all(err[9] > err[15])  # every mode, every refinement
+    order = np.log(err[9][0] / err[15][0]) / np.log(15 / 9)
+    assert 3.5 < order < 5.0, order  # measured 4.2 (benchmarks/bench_flexible_convergence.py)
+    assert err[BEAM_SEGMENTS].max() < 1e-3  # f3 0.026 % at the default N
+
+
+def test_engines_agree_on_the_bending_modes_at_the_default_n():
+    p = example()
+    a = analytic_frequencies(p)
+    m = free_frequencies(paper_vehicle(p))
+    np.testing.assert_allclose(m[RIGID:RIGID + 3], a[RIGID:RIGID + 3], rtol=1e-2)  # measured 3e-4
+    np.testing.assert_allclose(m[:RIGID], a[:RIGID], rtol=1e-4)  # the rigid modes too
+
+
+def test_modes_name_the_bending_modes():
+    mat = analytic.build_matrices(example())
+    found = {m["dominant"]: m["frequency_hz"] for m in analytic.modes(analytic.state_space(mat), mat)["modes"]}
+    assert [k for k in found if k.startswith("car bending")] == [f"car bending {k}" for k in (1, 2, 3)]
+    assert 9.5 < found["car bending 1"] < 10.5
+
+
+# --- the rigid limit --------------------------------------------------------------------------
+
+def test_modes_zero_is_the_rigid_vehicle_whatever_the_other_keys():
+    p = default_params().replace("flexible_car_body", EI=1.0, length=30.0, damping_ratio=0.5)
+    assert paper_vehicle(p) == paper_vehicle(default_params())
+    assert build_mjcf(p) == build_mjcf(default_params())
+    assert p.digest() == default_params().digest()
+    assert not any(isinstance(b, BeamBody) for b in paper_vehicle(p).bodies)
+
+
+def test_a_stiff_beam_is_the_rigid_car_body():
+    rigid = analytic_frequencies(default_params())
+    stiff = example(EI=1e15)  # f1 ≈ 4000 Hz
+    np.testing.assert_allclose(analytic_frequencies(stiff)[:RIGID], rigid, rtol=1e-6)
+    np.testing.assert_allclose(free_frequencies(paper_vehicle(example(EI=1e13)))[:RIGID], rigid,
+                               rtol=1e-4)
+    mat_r, mat_s = analytic.build_matrices(default_params()), analytic.build_matrices(stiff)
+    np.testing.assert_array_equal(mat_s.M[:RIGID, :RIGID], mat_r.M)  # the rigid inertia is kept
+
+
+# --- statics ----------------------------------------------------------------------------------
+
+def _overhang_sag(p) -> float:
+    """Closed form: midspan deflection (m, downward, relative to the supports) of a uniform beam
+    on two supports at ±l under its own weight, overhangs a = L/2 − l beyond them:
+    q·s²·(5s² − 24a²)/(384 EI), s = 2l, q = ρA·g."""
+    f = p.flexible_car_body
+    L, rho_a = f.beam_length(p.geometry), f.beam_mass_per_length(p.vehicle, p.geometry)
+    s, a = 2 * p.vehicle.l, L / 2 - p.vehicle.l
+    return rho_a * G * s**2 * (5 * s**2 - 24 * a**2) / (384 * f.EI)
+
+
+@pytest.mark.parametrize("modes,tol", [(3, 2e-3), (10, 1.5e-3)])
+def test_analytic_static_sag_on_the_bogie_supports(modes, tol):
+    p = example(modes=modes)
+    v, mat = paper_vehicle(p), analytic.build_matrices(p)
+    i = dof_index(v)
+    q = np.linalg.solve(mat.K, -G * mat.M[:, i["zc"]])  # gravity on every mass, rails at rest
+
+    def w(x):
+        return sum(c[2] * q[i[n]] for n, c in point_columns(v, CAR_BODY_FLEX, (x, 0.0, 0.0)))
+
+    l = p.vehicle.l
+    sag = 0.5 * (w(l) + w(-l)) - w(0.0)
+    assert sag == pytest.approx(_overhang_sag(p), rel=tol)  # measured 0.09 % (3), 0.08 % (10)
+
+
+def test_mujoco_static_sag_on_the_bogie_supports():
+    p = example()
+    v = paper_vehicle(p)
+    model = spec_from_vehicle(v, gravity=True).compile()
+    data = mujoco.MjData(model)
+    driven = tuple(d.joint for d in v.driven_dofs)
+    _M, _C, K = free_matrices(model, driven)
+    held = {int(model.jnt_dofadr[model.joint(n).id]) for n in driven}
+    dofs = [d for d in range(model.nv) if d not in held]
+    mujoco.mj_forward(model, data)  # weight and the springs' preload at the design geometry
+    dq = np.linalg.solve(K, data.qfrc_smooth[dofs])
+    data.qpos[[model.jnt_qposadr[model.dof_jntid[d]] for d in dofs]] += dq
+    mujoco.mj_kinematics(model, data)
+    z = {n: data.site(n).xpos[2] for n in ("car_center", "secondary_vertical_lr_car",
+                                           "secondary_vertical_tr_car")}
+    sag = 0.5 * (z["secondary_vertical_lr_car"] + z["secondary_vertical_tr_car"]) - z["car_center"]
+    assert sag == pytest.approx(_overhang_sag(p), rel=1e-2)  # measured −0.67 % (segments of 1.82 m)
+
+
+# --- energy -----------------------------------------------------------------------------------
+
+def test_analytic_undamped_energy_is_conserved():
+    p = load_params(EXAMPLE, overrides=NO_DAMPING)
+    mat = analytic.build_matrices(p)
+    assert not mat.C.any()
+    n = mat.M.shape[0]
+    A = analytic.state_space(mat).A
+    x0 = np.zeros(2 * n)
+    x0[RIGID:n] = 0.05  # the three bending modes, displaced
+    x0[n] = 0.01  # and a bounce velocity
+
+    def energy(x):
+        q, v = x[:n], x[n:]
+        return 0.5 * v @ mat.M @ v + 0.5 * q @ mat.K @ q
+
+    step = sl.expm(A * 0.0137)
+    x, e0 = x0, energy(x0)
+    for _ in range(40):  # 0.55 s: tens of bending periods
+        x = step @ x
+        assert energy(x) == pytest.approx(e0, rel=1e-9)
+
+
+def test_mujoco_undamped_energy_is_conserved():
+    p = load_params(EXAMPLE, overrides=NO_DAMPING)
+    v = paper_vehicle(p)
+    spec = spec_from_vehicle(v)
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    driven = tuple(d.joint for d in v.driven_dofs)
+    M, C, K = free_matrices(model, driven)
+    assert not C.any()
+    lam, vec = sl.eigh(0.5 * (K + K.T), M)
+    held = {int(model.jnt_dofadr[model.joint(n).id]) for n in driven}
+    dofs = [d for d in range(model.nv) if d not in held]
+    # start in the chain's first bending mode (a physical mode, not one of the chain's
+    # discretisation modes near RK4's limit), plus a bounce velocity
+    data.qvel[dofs] = 0.02 * vec[:, RIGID] / np.abs(vec[:, RIGID]).max()
+    data.qvel[model.jnt_dofadr[model.joint("car_z").id]] += 0.05
+    mujoco.mj_forward(model, data)
+    e0 = data.energy.sum()
+    for _ in range(400):  # 0.2 s at 5e-4 s: two bending periods
+        mujoco.mj_step(model, data)
+    assert data.energy[0] > 0.1 * e0  # the springs took part
+    assert data.energy.sum() == pytest.approx(e0, rel=1e-6)
+
+
+# --- parameters -------------------------------------------------------------------------------
+
+def test_a_beam_that_does_not_fit_its_car_body_is_refused():
+    with pytest.raises(ParamsError, match="pitch inertia"):
+        paper_vehicle(example(length=40.0))
+    with pytest.raises(ParamsError, match="exceeds the car body's mass"):
+        paper_vehicle(example(mass_per_length=2000.0))
+    with pytest.raises(ParamsError, match="does not reach"):
+        paper_vehicle(example(length=12.0, mass_per_length=100.0))
+    with pytest.raises(ParamsError, match="whole number from 0"):
+        load_params(overrides={"flexible_car_body": {"modes": 11}})
