@@ -61,11 +61,11 @@ import numpy as np
 from railmr_mj.model.analytic import check_wheelset_input
 from railmr_mj.model.params import Params, default_params
 from railmr_mj.model.vehicle import (
+    BeamBody,
     Body,
     DamperDevice,
     Geom,
     Line,
-    BeamBody,
     RigidBody,
     SpringDamper,
     Vec3,
