@@ -20,7 +20,7 @@ from railmr_mj.model.vehicle import BeamBody
 from railmr_mj.model.vehicle_kinematics import dof_index, point_columns
 from railmr_mj.model.vehicle_paper import CAR_BODY_FLEX, paper_vehicle
 from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, build_mjcf, spec_from_vehicle
-from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices
+from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices, mujoco_modes
 
 EXAMPLE = "examples/flexible_car_body.toml"
 RIGID = 9  # the nine rigid coordinates: the lowest frequencies, then the bending modes
@@ -116,6 +116,24 @@ def test_modes_name_the_bending_modes():
     found = {m["dominant"]: m["frequency_hz"] for m in analytic.modes(analytic.state_space(mat), mat)["modes"]}
     assert [k for k in found if k.startswith("car bending")] == [f"car bending {k}" for k in (1, 2, 3)]
     assert 9.5 < found["car bending 1"] < 10.5
+
+
+def test_both_engines_modes_name_the_same_bending_modes():
+    p = example()
+    mat = analytic.build_matrices(p)
+
+    def bending(result):
+        return {m["dominant"]: m for m in result["modes"] if m["dominant"].startswith("car bending")}
+
+    a, m = bending(analytic.modes(analytic.state_space(mat), mat)), bending(mujoco_modes(p))
+    assert len(m) == BEAM_SEGMENTS - 1  # every hinge of the chain adds one
+    for k in (1, 2, 3):
+        name = f"car bending {k}"
+        assert m[name]["frequency_hz"] == pytest.approx(a[name]["frequency_hz"], rel=1e-3)
+    # ζ: modal in the analytic engine; stiffness-proportional in the chain, equal in mode 1
+    assert m["car bending 1"]["damping_ratio"] == pytest.approx(a["car bending 1"]["damping_ratio"],
+                                                                rel=0.02)
+    assert m["car bending 2"]["damping_ratio"] > 2 * a["car bending 2"]["damping_ratio"]
 
 
 # --- the rigid limit --------------------------------------------------------------------------

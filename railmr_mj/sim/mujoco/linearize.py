@@ -137,9 +137,57 @@ class _Linearizer:
 
 
 def mujoco_modes(params: Params, config: str = "passive", wheelset_input: str = "paper") -> dict:
-    """Modes of the MuJoCo-recovered matrices, in the structure of :func:`analytic.modes`."""
+    """Modes of the MuJoCo-recovered matrices, in the structure of :func:`analytic.modes`.
+
+    With a flexible car body the matrices are over every free DOF (:func:`free_matrices`):
+    the nine of docs/model.md §1.1 first, then the chain's hinges. A mode whose strain energy
+    lies mostly in the hinges' springs is "car bending k", k counting such modes by frequency
+    (the chain has N − 1 of them, the first few the beam's, docs/model.md §9); kinetic energy
+    would not tell, since the middle segment's joints carry the rigid coordinates.
+    """
+    if params.flexible_car_body.modes:
+        return _chain_modes(params, config)
     mat = mujoco_matrices(params, config, wheelset_input)
     return analytic.modes(analytic.state_space(mat), mat)
+
+
+def _chain_modes(params: Params, config: str) -> dict:
+    """:func:`mujoco_modes` of a flexible car body (the rail input does not enter the modes)."""
+    model, lay = load_model(params, config=config)
+    wheelsets = [model.joint(int(model.dof_jntid[d])).name for d in lay.wheelset_dof]
+    M, C, K = free_matrices(model, tuple(wheelsets))
+    held = set(int(d) for d in lay.wheelset_dof)
+    dofs = [d for d in range(model.nv) if d not in held]
+    rigid = [dofs.index(int(d)) for d in lay.vehicle_dof]
+    order = rigid + [i for i in range(len(dofs)) if i not in rigid]
+    ix = np.ix_(order, order)
+    n = len(order)
+    mat = analytic.Matrices(M[ix], C[ix], K[ix], np.zeros((n, 0)), np.zeros((n, 0)), config, "paper")
+    ss = analytic.state_space(mat)
+    result = analytic.modes(ss, mat)
+    joints = [int(model.dof_jntid[dofs[i]]) for i in order]
+    names = list(analytic.COORDINATES) + [model.joint(j).name for j in joints[len(rigid):]]
+    hinge_k = np.array([0.0] * len(rigid) + [float(model.jnt_stiffness[j]) for j in joints[len(rigid):]])
+    lam, vec = np.linalg.eig(ss.A)
+
+    def strain_share(mode: dict) -> float:
+        """Share of the hinges' springs in the strain energy of the mode's eigenvector(s)."""
+        if mode["kind"] == "oscillatory":
+            picks = [int(np.argmin(np.abs(np.abs(lam) / (2 * np.pi) - mode["frequency_hz"])))]
+        else:
+            picks = [int(np.argmin(np.abs(-lam.real - r) + np.abs(lam.imag)))
+                     for r in mode["decay_rates"]]
+        v = vec[:n, picks[-1]]
+        total = float(np.real(np.conj(v) @ mat.K @ v))
+        return float(hinge_k @ np.abs(v) ** 2) / total if total > 0 else 0.0
+
+    bending = 0
+    for mode in result["modes"]:
+        mode["energy_share"] = dict(zip(names, mode["energy_share"].values()))
+        if strain_share(mode) > 0.5:
+            bending += 1
+            mode["dominant"] = f"car bending {bending}"
+    return result
 
 
 def free_matrices(model: mujoco.MjModel, driven_joints: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
