@@ -10,7 +10,10 @@ script measures how its bending frequencies approach the beam's as N grows:
 2. on its suspension: the example vehicle as it is, against the analytic engine's undamped
    frequencies of the same vehicle description with 3 modes (and with 6, to show that the
    analytic side's modal truncation is below the chain's error);
-3. the chain's highest frequency against RK4's stability limit 2.83/dt at the default step.
+3. the chain's highest frequency against RK4's stability limit 2.83/dt at the default step;
+4. RK4's worst amplification max|R(λ·dt)| over the chain's damped eigenvalues, for several ζ
+   and steps (> 1: the run blows up). The hinge dampers are stiffness-proportional, so the top
+   mode's damping grows like ζ·N² and bounds N (railmr_mj/sim/mujoco/builder.py BEAM_SEGMENTS).
 
 Run: `.venv/bin/python benchmarks/bench_flexible_convergence.py` (a few seconds).
 """
@@ -26,13 +29,28 @@ from railmr_mj.model import analytic, beam
 from railmr_mj.model.params import load_params
 from railmr_mj.model.vehicle_paper import paper_vehicle
 from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, TIMESTEP
-from railmr_mj.sim.mujoco.linearize import free_frequencies
+from railmr_mj.sim.mujoco.builder import spec_from_vehicle
+from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices
 
 EXAMPLE = "examples/flexible_car_body.toml"
 SEGMENTS = (3, 5, 7, 9, 11, 15, 21, 31)
 RIGID = 9  # the rigid coordinates come first in both engines' frequency lists (lowest)
 SOFT = 1e-6  # suspension stiffness factor of the free–free case
 RK4_LIMIT = 2.83  # |λ|·dt of RK4's stability boundary on the imaginary axis (2√2)
+ZETAS = (0.0, 0.02, 0.05, 0.1)
+STEPS = (5e-4, 1e-3)
+
+
+def rk4_amplification(p, segments: int, dt: float) -> float:
+    """max |R(λ·dt)| of RK4 (R(z) = 1 + z + z²/2 + z³/6 + z⁴/24) over the chain's eigenvalues."""
+    v = paper_vehicle(p)
+    model = spec_from_vehicle(v, beam_segments=segments).compile()
+    M, C, K = free_matrices(model, tuple(d.joint for d in v.driven_dofs))
+    n = len(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    z = np.linalg.eigvals(A) * dt
+    return float(np.max(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)))
 
 
 def soft_uniform(path: str = EXAMPLE):
@@ -100,6 +118,17 @@ def main() -> None:
     for N in SEGMENTS:
         top = free_frequencies(paper_vehicle(q), N)[-1]
         print(f"  {N:3d}  {top:8.1f} Hz  |λ|·dt = {2 * np.pi * top * TIMESTEP:.2f}"
+              + ("   <- default" if N == BEAM_SEGMENTS else ""))
+
+    print("\n4. RK4 amplification max|R(λ·dt)| of the damped chain (> 1: unstable), "
+          + ", ".join(f"dt = {dt:g} s" for dt in STEPS) + ":")
+    print("   N  " + "".join(f"   ζ = {z:<13g}" for z in ZETAS))
+    for N in (7, 9, 11, 13, 15):
+        cells = []
+        for z in ZETAS:
+            qz = q.replace("flexible_car_body", damping_ratio=z)
+            cells.append("/".join(f"{rk4_amplification(qz, N, dt):.4g}" for dt in STEPS))
+        print(f"  {N:3d} " + "".join(f"  {c:<17s}" for c in cells)
               + ("   <- default" if N == BEAM_SEGMENTS else ""))
 
 

@@ -16,11 +16,13 @@ import scipy.linalg as sl
 
 from railmr_mj.model import analytic, beam
 from railmr_mj.model.params import ParamsError, default_params, load_params
-from railmr_mj.model.vehicle import BeamBody
-from railmr_mj.model.vehicle_kinematics import dof_index, point_columns
+from railmr_mj.model.track import wheelset_offsets
+from railmr_mj.model.vehicle import Z_AXIS, Attachment, BeamBody
+from railmr_mj.model.vehicle_kinematics import attachment_rows, dof_index, point_columns
 from railmr_mj.model.vehicle_paper import CAR_BODY_FLEX, paper_vehicle
 from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, build_mjcf, spec_from_vehicle
 from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices, mujoco_modes
+from railmr_mj.sim.mujoco.model import load_model, set_wheelsets
 
 EXAMPLE = "examples/flexible_car_body.toml"
 RIGID = 9  # the nine rigid coordinates: the lowest frequencies, then the bending modes
@@ -100,15 +102,19 @@ def test_chain_converges_to_the_beam_at_order_four():
     assert np.all(err[5] > err[9]) and np.all(err[9] > err[15])  # every mode, every refinement
     order = np.log(err[9][0] / err[15][0]) / np.log(15 / 9)
     assert 3.5 < order < 5.0, order  # measured 4.2 (benchmarks/bench_flexible_convergence.py)
-    assert err[BEAM_SEGMENTS].max() < 1e-3  # f3 0.026 % at the default N
+    assert err[BEAM_SEGMENTS].max() < 5e-3  # f3 0.29 % at the default N
 
 
 def test_engines_agree_on_the_bending_modes_at_the_default_n():
     p = example()
     a = analytic_frequencies(p)
     m = free_frequencies(paper_vehicle(p))
-    np.testing.assert_allclose(m[RIGID:RIGID + 3], a[RIGID:RIGID + 3], rtol=1e-2)  # measured 3e-4
+    np.testing.assert_allclose(m[RIGID:RIGID + 3], a[RIGID:RIGID + 3], rtol=1e-2)  # measured 2.9e-3
     np.testing.assert_allclose(m[:RIGID], a[:RIGID], rtol=1e-4)  # the rigid modes too
+    # the default length (24.5 m) leaves 24 % of Icy at the centre: the symmetric f1 still agrees
+    q = default_params().replace("flexible_car_body", modes=3)
+    f1 = free_frequencies(paper_vehicle(q))[RIGID]
+    assert f1 == pytest.approx(analytic_frequencies(q)[RIGID], rel=1e-3)  # measured 8e-5
 
 
 def test_modes_name_the_bending_modes():
@@ -129,11 +135,77 @@ def test_both_engines_modes_name_the_same_bending_modes():
     assert len(m) == BEAM_SEGMENTS - 1  # every hinge of the chain adds one
     for k in (1, 2, 3):
         name = f"car bending {k}"
-        assert m[name]["frequency_hz"] == pytest.approx(a[name]["frequency_hz"], rel=1e-3)
+        assert m[name]["frequency_hz"] == pytest.approx(a[name]["frequency_hz"], rel=5e-3)  # 0.25 %
     # ζ: modal in the analytic engine; stiffness-proportional in the chain, equal in mode 1
     assert m["car bending 1"]["damping_ratio"] == pytest.approx(a["car bending 1"]["damping_ratio"],
                                                                 rel=0.02)
     assert m["car bending 2"]["damping_ratio"] > 2 * a["car bending 2"]["damping_ratio"]
+
+
+def test_the_default_chain_is_stable_under_rk4():
+    """RK4's amplification over the damped chain's eigenvalues, at the engine's step and at
+    1e-3 s, up to ζ = 0.05: stiffness-proportional hinge damping grows like ζ·N², so a finer
+    chain would blow up (benchmarks/bench_flexible_convergence.py, part 4)."""
+    for zeta in (0.0, 0.05):
+        p = example(damping_ratio=zeta)
+        v = paper_vehicle(p)
+        model = spec_from_vehicle(v).compile()
+        M, C, K = free_matrices(model, tuple(d.joint for d in v.driven_dofs))
+        n = len(M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+        for dt in (5e-4, 1e-3):
+            z = np.linalg.eigvals(A) * dt
+            assert np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24).max() <= 1.0, (zeta, dt)
+
+
+def _rail_input(p, t: np.ndarray, f0: float = 8.0, amplitude: float = 1e-3, ramp: float = 0.25):
+    """Rail heights and rates (T, 8): a sine of f0 Hz under each wheelset in turn (delayed by
+    its offset / V), ramped in over ``ramp`` s so that the start is smooth."""
+    s = np.clip(t[:, None] - np.repeat(wheelset_offsets(p.vehicle) / p.vehicle.V, 2)[None, :], 0, None)
+    env, denv = np.minimum(s / ramp, 1.0), np.where((s > 0) & (s < ramp), 1 / ramp, 0.0)
+    phase = 2 * np.pi * f0 * s
+    return (amplitude * env * np.sin(phase),
+            amplitude * (denv * np.sin(phase) + env * 2 * np.pi * f0 * np.cos(phase)))
+
+
+def test_engines_agree_on_the_floor_accelerations_in_time():
+    """Passive, an 8 Hz rail input: the passenger points' vertical accelerations of the analytic
+    model (exact first-order-hold propagation) and of the MuJoCo chain (RK4, the engine's step
+    loop calls) within the engines' NRMSE tolerance (1 %, railmr_mj/analysis/validate.py)."""
+    p = example()
+    v = paper_vehicle(p)
+    mat = analytic.build_matrices(p)
+    ss = analytic.state_space(mat)
+    n, m = mat.M.shape[0], ss.G.shape[1]
+    P = np.array([attachment_rows(v, Attachment(pp.body, next(s.arm for s in v.body(pp.body).sites
+                                                             if s.name == pp.site), pp.site),
+                                  Z_AXIS)[0] for pp in v.passengers])
+    dt = 5e-4
+    t = np.arange(0.0, 1.0, dt)
+    w1, w1d = _rail_input(p, np.append(t, t[-1] + dt))
+    w = np.hstack([w1, w1d])
+    aug = np.zeros((2 * n + 2 * m, 2 * n + 2 * m))  # first-order hold: [x; w; Δw] over one step
+    aug[:2 * n, :2 * n], aug[:2 * n, 2 * n:2 * n + m] = ss.A * dt, ss.G * dt
+    aug[2 * n:2 * n + m, 2 * n + m:] = np.eye(m)
+    E = sl.expm(aug)
+    phi, g0, g1 = E[:2 * n, :2 * n], E[:2 * n, 2 * n:2 * n + m], E[:2 * n, 2 * n + m:]
+    x, acc_a = np.zeros(2 * n), []
+    for k in range(len(t)):
+        acc_a.append(P @ (ss.Co @ x + ss.H @ w[k]))
+        x = phi @ x + g0 @ w[k] + g1 @ (w[k + 1] - w[k])
+    model, lay = load_model(p)
+    data = mujoco.MjData(model)
+    acc_m = []
+    for k in range(len(t)):
+        set_wheelsets(model, data, lay, w1[k], w1d[k], p, "paper", (w1d[k + 1] - w1d[k]) / dt)
+        mujoco.mj_forward(model, data)
+        acc_m.append(data.sensordata[lay.passenger_sensors].copy())
+        mujoco.mj_step(model, data)
+    acc_a, acc_m = np.array(acc_a), np.array(acc_m)
+    rms = np.sqrt(np.mean(acc_a**2, axis=0))
+    assert rms.min() > 0.03  # the floor moves (about 0.06 m/s² at the front, 0.05 at the rear)
+    nrmse = np.sqrt(np.mean((acc_m - acc_a) ** 2, axis=0)) / rms
+    assert nrmse.max() < 1e-2, nrmse  # measured 0.6 %
 
 
 # --- the rigid limit --------------------------------------------------------------------------
@@ -183,10 +255,11 @@ def test_analytic_static_sag_on_the_bogie_supports(modes, tol):
     assert sag == pytest.approx(_overhang_sag(p), rel=tol)  # measured 0.09 % (3), 0.08 % (10)
 
 
-def test_mujoco_static_sag_on_the_bogie_supports():
-    p = example()
+def _mujoco_sag(p, segments: int) -> float:
+    """The chain's midspan sag (m) relative to the supports: a linear solve of MuJoCo's K for
+    the net force of weight and spring preload at the design geometry."""
     v = paper_vehicle(p)
-    model = spec_from_vehicle(v, gravity=True).compile()
+    model = spec_from_vehicle(v, gravity=True, beam_segments=segments).compile()
     data = mujoco.MjData(model)
     driven = tuple(d.joint for d in v.driven_dofs)
     _M, _C, K = free_matrices(model, driven)
@@ -198,8 +271,16 @@ def test_mujoco_static_sag_on_the_bogie_supports():
     mujoco.mj_kinematics(model, data)
     z = {n: data.site(n).xpos[2] for n in ("car_center", "secondary_vertical_lr_car",
                                            "secondary_vertical_tr_car")}
-    sag = 0.5 * (z["secondary_vertical_lr_car"] + z["secondary_vertical_tr_car"]) - z["car_center"]
-    assert sag == pytest.approx(_overhang_sag(p), rel=1e-2)  # measured −0.67 % (segments of 1.82 m)
+    return 0.5 * (z["secondary_vertical_lr_car"] + z["secondary_vertical_tr_car"]) - z["car_center"]
+
+
+def test_mujoco_static_sag_on_the_bogie_supports_converges_as_l_squared():
+    p = example()
+    ref = _overhang_sag(p)
+    err = {n: _mujoco_sag(p, n) / ref - 1 for n in (BEAM_SEGMENTS, 15)}
+    assert abs(err[BEAM_SEGMENTS]) < 2.5e-2  # measured −1.8 % (segments of 3.03 m)
+    assert abs(err[15]) < 1e-2  # measured −0.67 % (1.82 m)
+    assert err[BEAM_SEGMENTS] / err[15] == pytest.approx((15 / BEAM_SEGMENTS) ** 2, rel=0.25)
 
 
 # --- energy -----------------------------------------------------------------------------------

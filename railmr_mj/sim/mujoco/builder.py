@@ -115,11 +115,13 @@ HORIZONTAL_SITE_SPACING = 0.5  # m
 # DAMPERS, WHEELSETS and TRUCK_BODY are the paper vehicle's names (model/vehicle_paper.py),
 # re-exported for the modules that import them from here.
 
-# Segments of a bending body's chain: the convergence study (benchmarks/
-# bench_flexible_convergence.py, docs/model.md §9) gives errors of 0.0007, 0.006 and 0.026 % in
-# the free–free f1, f2, f3 at 15 (order 4 in 1/N), and 15 is the largest odd N whose highest
-# frequency (668 Hz: |λ|·dt = 2.1) stays inside RK4's stability limit (2.83) at TIMESTEP.
-BEAM_SEGMENTS = 15
+# Segments of a bending body's chain, from the convergence and stability study (benchmarks/
+# bench_flexible_convergence.py, docs/model.md §9.3). Errors against the free–free closed form
+# are 0.007, 0.06 and 0.29 % in f1, f2, f3 at 9 and fall as N⁻⁴. The bound is stability: the hinge
+# dampers are stiffness-proportional, so the chain's top mode has ζ·ω_top/ω_1 ∝ ζ·N². At 9
+# RK4 stays stable at 5e-4 and 1e-3 s up to ζ = 0.05 with f1 = 10 Hz; at 15 it blows up
+# already at ζ = 0.02 and 5e-4 s.
+BEAM_SEGMENTS = 9
 
 PAPER_MJCF = Path("mjcf") / "liao_wang_2003.xml"
 
@@ -336,7 +338,8 @@ def _add_beam(b: _Build, body: BeamBody) -> None:
     c = 2.0 * body.damping_ratio / (2.0 * np.pi * beam_frequencies(body)[0]) * k if body.dofs else 0.0
     middle = b.bodies[body.parent]
     middle.mass = mass + dm
-    middle.inertia = [roll, pitch + di, roll + pitch + di]
+    middle_pitch = pitch + di
+    middle.inertia = [roll, middle_pitch, roll + middle_pitch]  # yaw = roll + pitch exactly, as the rigid body's
     o = body.origin
     chain = [(o[0] - ell / 2, o[0] + ell / 2, middle, o)]
     boxes = [g for g in body.geoms if g.kind == "box"]
