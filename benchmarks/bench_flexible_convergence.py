@@ -28,8 +28,7 @@ import scipy.linalg as sl
 from railmr_mj.model import analytic, beam
 from railmr_mj.model.params import load_params
 from railmr_mj.model.vehicle_paper import paper_vehicle
-from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, TIMESTEP
-from railmr_mj.sim.mujoco.builder import spec_from_vehicle
+from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, TIMESTEP, spec_from_vehicle
 from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices
 
 EXAMPLE = "examples/flexible_car_body.toml"
