@@ -23,6 +23,7 @@ from railmr_mj.model.vehicle_paper import CAR_BODY_FLEX, paper_vehicle
 from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, build_mjcf, spec_from_vehicle
 from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices, mujoco_modes
 from railmr_mj.sim.mujoco.model import load_model, set_wheelsets
+from railmr_mj.sim.scenario import Scenario
 
 EXAMPLE = "examples/flexible_car_body.toml"
 RIGID = 9  # the nine rigid coordinates: the lowest frequencies, then the bending modes
@@ -342,3 +343,8 @@ def test_a_beam_that_does_not_fit_its_car_body_is_refused():
         paper_vehicle(example(length=12.0, mass_per_length=100.0))
     with pytest.raises(ParamsError, match="whole number from 0"):
         load_params(overrides={"flexible_car_body": {"modes": 11}})
+
+
+def test_a_run_refuses_a_flexible_car_body_in_one_line():
+    with pytest.raises(ParamsError, match=r"^\[flexible_car_body\] modes > 0: no engine runs"):
+        Scenario(params=example(), profile=None, duration=1.0)

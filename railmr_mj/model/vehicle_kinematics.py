@@ -141,7 +141,8 @@ def line_rows(vehicle: Vehicle, line: Line) -> tuple[np.ndarray, np.ndarray]:
 def mass_matrix(vehicle: Vehicle) -> np.ndarray:
     """M over the free DOFs (kg, kg·m²): each free rigid body's mass on its slides and its
     principal inertia on its hinges, about the centre of gravity (so no coupling between a
-    body's DOFs), Σ axisᵢ²·Iᵢ for a hinge."""
+    body's DOFs), Σ axisᵢ²·Iᵢ for a hinge; then each bending body's block
+    (:func:`_beam_mass`: the modal masses, and its residual's coupling to the rigid motion)."""
     index = dof_index(vehicle)
     M = np.zeros((len(index), len(index)))
     for body in vehicle.bodies:
