@@ -14,9 +14,11 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 
+from railmr_mj.analysis.comfort import FLOOR_LOCATIONS, comfort_block
+from railmr_mj.analysis.metrics import mean_damper_power
 from railmr_mj.model import analytic, beam
 from railmr_mj.model.params import ParamsError, default_params, load_params
-from railmr_mj.model.track import wheelset_offsets
+from railmr_mj.model.track import RailProfile, wheelset_offsets
 from railmr_mj.model.vehicle import Z_AXIS, Attachment, BeamBody
 from railmr_mj.model.vehicle_kinematics import attachment_rows, dof_index, point_columns
 from railmr_mj.model.vehicle_paper import CAR_BODY_FLEX, paper_vehicle
@@ -24,6 +26,7 @@ from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, build_mjcf, spec_from_ve
 from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices, mujoco_modes
 from railmr_mj.sim.mujoco.model import load_model, set_wheelsets
 from railmr_mj.sim.scenario import Scenario
+from railmr_mj.sim.simulate import simulate
 
 EXAMPLE = "examples/flexible_car_body.toml"
 RIGID = 9  # the nine rigid coordinates: the lowest frequencies, then the bending modes
@@ -345,6 +348,88 @@ def test_a_beam_that_does_not_fit_its_car_body_is_refused():
         load_params(overrides={"flexible_car_body": {"modes": 11}})
 
 
-def test_a_run_refuses_a_flexible_car_body_in_one_line():
-    with pytest.raises(ParamsError, match=r"^\[flexible_car_body\] modes > 0: no engine runs"):
-        Scenario(params=example(), profile=None, duration=1.0)
+# --- runs (issue 22 item 5) -------------------------------------------------------------------
+
+def sine_track(p, f0: float, amplitude: float = 1e-3) -> RailProfile:
+    """Both rails z = A·sin(2π f0 s/V): each wheelset sees a sine of f0 Hz (m)."""
+    k = 2 * np.pi * f0 / p.vehicle.V
+
+    def evaluate(s):
+        s = np.asarray(s, dtype=float)
+        z, dz = amplitude * np.sin(k * s), amplitude * k * np.cos(k * s)
+        return z, z, dz, dz
+    return RailProfile(0.0, np.inf, f"sine {f0:g} Hz", evaluate)
+
+
+def run(p, engine: str = "analytic", f0: float = 8.0, mode: str = "passive", duration: float = 1.5,
+        **kw):
+    return simulate(Scenario(params=p, profile=sine_track(p, f0), duration=duration, mode=mode, **kw),
+                    engine)
+
+
+def nrmse(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean((a - b) ** 2, axis=0)) / np.sqrt(np.mean(a**2, axis=0))
+
+
+@pytest.mark.parametrize("mode", ["passive", "passive-on"])
+def test_both_engines_run_a_flexible_car_body_alike(mode):
+    """An 8 Hz rail input through the engines' run loops: passenger points, floor positions and
+    the car centre's bounce within validate's NRMSE tolerance (1 %); the state carries the
+    bending coordinates (3 modes; the chain's 8 hinges)."""
+    p = example()
+    a, m = run(p, "analytic", mode=mode), run(p, "mujoco", mode=mode)
+    assert a.q.shape[1] == RIGID + 3 and m.q.shape[1] == RIGID + BEAM_SEGMENTS - 1
+    assert a.qdd.shape[1] == m.qdd.shape[1] == RIGID  # what the centre sensors measure
+    w = a.window(0.5)
+    assert np.sqrt(np.mean(a.floor[w] ** 2)) > 0.02  # the floor moves
+    # passive: validate's 1 % (measured 0.6 %); passive-on 2 % (measured 1.6 %, 0.06 % for the
+    # rigid body): the stiff dampers at the bogies excite the modes above the third, which the
+    # analytic 3-mode model leaves out and the 9-segment chain resolves coarsely (0.7 % with 5)
+    tol = 1e-2 if mode == "passive" else 2e-2
+    assert nrmse(a.passenger[w], m.passenger[w]).max() < tol
+    assert nrmse(a.floor[w], m.floor[w]).max() < tol
+    assert nrmse(a.qdd[w, :1], m.qdd[w, :1]).max() < tol  # the car centre's bounce
+
+
+def test_a_stiff_beam_runs_as_the_rigid_car_body():
+    rigid = run(default_params(), f0=3.0).metrics(0.5)
+    stiff = run(example(EI=1e15), f0=3.0)
+    for key in ("vertical", "pitch", "fr", "rl", "comfort.car.wb_rms", "damper_force"):
+        assert stiff.metrics(0.5)[key] == pytest.approx(rigid[key], rel=1e-5), key
+    assert rigid.keys() <= stiff.metrics(0.5).keys()
+
+
+def test_floor_comfort_at_the_en12299_positions():
+    """At the first bending frequency (≈ 10 Hz) the car centre's floor shakes far more than the
+    rigid car body's centre; the comfort block has the floor positions of a flexible run only."""
+    flex, rigid = run(example(), f0=10.0), run(default_params(), f0=10.0)
+    mf, mr = flex.metrics(0.5), rigid.metrics(0.5)
+    block_f, block_r = comfort_block(mf), comfort_block(mr)
+    assert set(FLOOR_LOCATIONS) <= block_f.keys() and not set(FLOOR_LOCATIONS) & block_r.keys()
+    assert block_f.keys() - set(FLOOR_LOCATIONS) == block_r.keys()
+    assert rigid.floor is None and flex.floor.shape == (len(flex.t), 3)
+    assert block_f["floor_centre"]["wb_rms"] > 3 * block_r["car"]["wb_rms"]  # measured 5.2×
+    # the centre floor is the car centre (the comfort block's "car", bending included)
+    assert block_f["floor_centre"]["wb_rms"] == pytest.approx(block_f["car"]["wb_rms"], rel=1e-9)
+
+
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+def test_an_undamped_beam_on_damped_suspension_only_loses_energy(engine):
+    """No structural damping (ζ = 0): the MR dampers at the maximum voltage take energy out
+    of the vehicle, never put it in, on average (damper power ≤ 0), bending and all."""
+    res = run(example(damping_ratio=0.0), engine, f0=10.0, mode="passive-on", duration=1.0)
+    power = mean_damper_power(res, 0.25)
+    assert np.all(power < 0), power
+    assert np.abs(res.q[:, RIGID:]).max() > 0  # the bending took part
+
+
+def test_mujoco_refuses_an_unstable_chain_in_one_line():
+    p = example(damping_ratio=0.05)
+    sc = Scenario(params=p, profile=sine_track(p, 8.0), duration=0.1, dt=2e-3)
+    with pytest.raises(ParamsError, match=r"^\[flexible_car_body\] the MuJoCo chain is unstable "
+                                          r"under RK4 at dt = 0.002 s .*use --dt ([0-9.e-]+) or smaller") as err:
+        simulate(sc, "mujoco")
+    assert "\n" not in str(err.value)
+    dt_ok = float(str(err.value).split("use --dt ")[1].split()[0])
+    assert 5e-4 < dt_ok < 2e-3
+    assert run(p, "mujoco", duration=0.05, dt=dt_ok).t.size > 0  # the advice runs

@@ -33,10 +33,17 @@ from railmr_mj.vocabulary import PASSENGER_POINTS
 
 __all__ = ["LOCATIONS", "INDICES", "INDEX_UNITS", "ComfortIndices", "DoseIndices", "comfort_indices", "dose_indices",
            "running_rms", "sperling_wz", "sperling_band", "result_signals", "comfort_of",
-           "comfort_block", "notes", "metric_name", "MTVV_WINDOW", "CC_WINDOW", "NMV_RECORD", "ComfortError"]
+           "comfort_block", "notes", "metric_name", "MTVV_WINDOW", "CC_WINDOW", "NMV_RECORD", "ComfortError",
+           "FLOOR_LOCATIONS", "floor_metrics"]
 
 LOCATIONS = ("car",) + PASSENGER_POINTS
 """Where the indices are computed: the car-body centre and the passenger points fr, fl, rr, rl."""
+
+FLOOR_LOCATIONS = ("floor_leading", "floor_centre", "floor_trailing")
+"""A flexible car body's EN 12299 floor positions (``Result.floor``'s columns): above the leading
+bogie centre, at the car centre, above the trailing bogie centre. Their indices are not
+registered metrics (a rigid run has none, and its tables stay as they were): ``Result.metrics``
+adds them from :func:`floor_metrics`, and :func:`comfort_block` reports them when present."""
 
 MTVV_WINDOW = 1.0  # s, ISO 2631-1 §6.3.1 running RMS
 CC_WINDOW = 5.0  # s, EN 12299 continuous comfort and the N_MV blocks
@@ -200,12 +207,23 @@ def _comfort_metrics(result, t_start: float) -> dict[str, float]:
             for i, v in ci.as_dict().items()}
 
 
+def floor_metrics(result, t_start: float = 0.0) -> dict[str, float]:
+    """The indices at :data:`FLOOR_LOCATIONS` as metrics (``comfort.floor_centre.wb_rms``, …),
+    from ``result.floor``; empty for a rigid car body (``floor`` None)."""
+    if result.floor is None:
+        return {}
+    start = result.window(t_start).start
+    return {metric_name(loc, i): v for j, loc in enumerate(FLOOR_LOCATIONS)
+            for i, v in comfort_indices(result.floor[:, j], result.dt, start).as_dict().items()}
+
+
 def comfort_block(metrics: Mapping[str, float]) -> dict[str, dict[str, float | None]]:
-    """``{"car" | "fr" | …: {index: value}}`` out of an evaluate() result; NaN → None."""
+    """``{"car" | "fr" | … | "floor_centre" …: {index: value}}`` out of an evaluate() result
+    (or ``Result.metrics``, which has the floor positions of a flexible car body); NaN → None."""
     def clean(v: float) -> float | None:
         return float(v) if np.isfinite(v) else None
-    return {loc: {i: clean(metrics[metric_name(loc, i)]) for i in INDICES} for loc in LOCATIONS
-            if metric_name(loc, "wb_rms") in metrics}
+    return {loc: {i: clean(metrics[metric_name(loc, i)]) for i in INDICES}
+            for loc in LOCATIONS + FLOOR_LOCATIONS if metric_name(loc, "wb_rms") in metrics}
 
 
 def notes(span: float) -> list[str]:

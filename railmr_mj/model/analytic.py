@@ -34,10 +34,11 @@ from railmr_mj.model.vehicle import (
 from railmr_mj.model.vehicle_kinematics import (
     attachment_rows,
     body_stiffness_damping,
+    centre_rows,
     line_rows,
     mass_matrix,
 )
-from railmr_mj.model.vehicle_paper import paper_vehicle
+from railmr_mj.model.vehicle_paper import FLOOR_POINTS, paper_vehicle
 
 __all__ = [
     "COORDINATES",
@@ -52,6 +53,8 @@ __all__ = [
     "assemble",
     "state_space",
     "passenger_matrix",
+    "floor_matrix",
+    "sensor_matrix",
     "modes",
     "frequency_response",
     "track_frequency_response",
@@ -252,6 +255,33 @@ def passenger_matrix(params: Params) -> np.ndarray:
         site = next(s for s in body.sites if s.name == point.site)
         rows.append(attachment_rows(vehicle, Attachment(body.name, site.arm, site.name), Z_AXIS)[0])
     return np.array(rows)
+
+
+def floor_matrix(params: Params) -> np.ndarray | None:
+    """F (3×n): vertical accelerations at the EN 12299 floor positions of a bending car body,
+    [above the leading bogie, car centre, above the trailing bogie] = F·q̈ (the description's
+    ``floor_*`` sites, :data:`railmr_mj.model.vehicle_paper.FLOOR_POINTS`); None for a rigid
+    car body (its outputs stay the paper's)."""
+    vehicle = paper_vehicle(params)
+    body = next((b for b in vehicle.bodies if any(s.name == f"floor_{FLOOR_POINTS[0][0]}"
+                                                   for s in b.sites)), None)
+    if body is None:
+        return None
+    arms = {s.name: s.arm for s in body.sites}
+    return np.array([attachment_rows(vehicle, Attachment(body.name, arms[f"floor_{tag}"],
+                                                         f"floor_{tag}"), Z_AXIS)[0]
+                     for tag, _sx in FLOOR_POINTS])
+
+
+def sensor_matrix(params: Params) -> np.ndarray | None:
+    """Cs (9×n): what the nine centre accelerometers measure, y = Cs·q̈ (m/s², rad/s²), with a
+    bending car body (its centre section's bounce and pitch carry the modes,
+    :func:`railmr_mj.model.vehicle_kinematics.centre_rows`); None for the rigid vehicle, whose
+    sensors measure q̈ itself (Cs = I, not multiplied: the numbers stay bit for bit)."""
+    vehicle = paper_vehicle(params)
+    if len(vehicle.free_dofs) == len(COORDINATES):
+        return None
+    return centre_rows(vehicle)
 
 
 def _coordinates(n: int) -> tuple[tuple[str, ...], tuple[str, ...]]:

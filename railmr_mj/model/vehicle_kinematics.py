@@ -33,7 +33,8 @@ from railmr_mj.model.vehicle import (
 )
 
 __all__ = ["point_columns", "attachment_rows", "line_rows", "mass_matrix", "dof_index",
-           "body_stiffness_damping", "beam_residual", "beam_frequencies"]
+           "body_stiffness_damping", "beam_residual", "beam_frequencies", "rigid_dofs",
+           "centre_rows"]
 
 # A beam's residual mass or inertia below this fraction of its parent's is rounding (ρA = mc/L
 # gives ρA·L = mc only to the last digit), not a negative mass.
@@ -238,3 +239,38 @@ def body_stiffness_damping(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | 
             K[i, i] += beam.MODAL_MASS * w * w
             C[i, i] += 2.0 * body.damping_ratio * w * beam.MODAL_MASS
     return K, C
+
+
+def rigid_dofs(vehicle: Vehicle) -> list[int]:
+    """Positions in q of the rigid bodies' DOFs (a bending body's modal coordinates left out)."""
+    index = dof_index(vehicle)
+    return [index[d.name] for b in vehicle.bodies if isinstance(b, RigidBody) and not b.driven
+            for d in b.dofs]
+
+
+def centre_rows(vehicle: Vehicle) -> np.ndarray:
+    """C (r × len(q)), r the rigid DOFs (:func:`rigid_dofs`): each rigid DOF's motion as the
+    section at its body's centre moves, C·q. A rigid body's centre moves by its own DOF; a body
+    that bends moves its centre section also by φ_k(0) (a slide along z) and turns it by
+    −φ_k'(0) about +y (a hinge about y) per unit η_k, what an accelerometer there measures
+    (docs/model.md §9). A vehicle of rigid bodies gives the identity rows."""
+    index = dof_index(vehicle)
+    rigid = rigid_dofs(vehicle)
+    C = np.zeros((len(rigid), len(index)))
+    C[np.arange(len(rigid)), rigid] = 1.0
+    row_of = {q: r for r, q in enumerate(rigid)}
+    for body in vehicle.bodies:
+        if not isinstance(body, BeamBody):
+            continue
+        L, rho_a = body.length, body.mass_per_length
+        for rigid_body in _chain(vehicle, vehicle.body(body.parent)):
+            for dof in rigid_body.dofs:
+                if dof.name not in index:
+                    continue
+                for k, modal in enumerate(body.dofs, start=1):
+                    if dof.kind == "slide":
+                        entry = dof.axis[2] * beam.shape(k, L, rho_a, 0.0)
+                    else:
+                        entry = -dof.axis[1] * beam.slope(k, L, rho_a, 0.0)
+                    C[row_of[index[dof.name]], index[modal.name]] += entry
+    return C

@@ -62,6 +62,7 @@ __all__ = [
     "SIDES",
     "WHEELSETS",
     "PASSENGERS",
+    "FLOOR_POINTS",
     "RAIL_INPUTS",
 ]
 
@@ -77,6 +78,10 @@ SIDES = (("r", +1.0), ("l", -1.0))  # sy = +1 right (y < 0), −1 left (y > 0)
 # Wheelsets 1–4 front to rear: (truck, sx) with sx = −1 for a truck's front wheelset (x = +b).
 WHEELSETS = {1: (1, -1.0), 2: (1, +1.0), 3: (2, -1.0), 4: (2, +1.0)}
 PASSENGERS = (("fr", 1, 1), ("fl", 1, -1), ("rr", -1, 1), ("rl", -1, -1))  # tag, sx (front +1), sy
+# EN 12299's floor positions of a flexible car body: above each bogie centre and at the car
+# centre, on the centre line (tag, x in units of l, front +1); sites floor_<tag>, sensors
+# acc_floor_<tag>. A rigid car body has none (its outputs stay the paper's).
+FLOOR_POINTS = (("leading", 1), ("centre", 0), ("trailing", -1))
 
 # The MJCF's visual sizes, as fractions of the wheel radius (no physics depends on them).
 AXLE_RADIUS = 0.25
@@ -127,6 +132,8 @@ def _car_body(params: Params, h: _Heights) -> tuple[RigidBody, BeamBody | None]:
                          geoms=(box,)), None
     modal = tuple(Dof(f"eta{k}", f"car_bending_{k}", "modal", Z_AXIS, f"car bending {k}")
                   for k in range(1, flex.modes + 1))
+    for tag, sx in FLOOR_POINTS:  # on the floor, the secondary plane (hcs below the CG)
+        sites.append(Site(f"floor_{tag}", (sx * v.l, 0.0, -v.hcs), (sx * v.l, 0.0, h.car - v.hcs)))
     bending = BeamBody(CAR_BODY_FLEX, CAR_BODY, origin, flex.beam_length(geo),
                        flex.beam_mass_per_length(v, geo), flex.EI, flex.damping_ratio, modal,
                        sites=tuple(sites), geoms=(box,))
@@ -262,14 +269,17 @@ def _track(params: Params, wheelset_input: str) -> Track:
     return Track(RAIL_INPUTS, wheelsets, wheelset_input)
 
 
-def _sensors() -> tuple[Sensor, ...]:
-    """Linear accelerations at the centres and passenger points, angular ones at the centres."""
+def _sensors(flexible: bool = False) -> tuple[Sensor, ...]:
+    """Linear accelerations at the centres and passenger points, angular ones at the centres;
+    with a bending car body also at its floor positions (:data:`FLOOR_POINTS`), last."""
     lin, ang = "linear_acceleration", "angular_acceleration"
     sensors = [Sensor("acc_car", lin, "car_center")]
     sensors += [Sensor(f"acc_{tag}", lin, f"passenger_{tag}") for tag, _sx, _sy in PASSENGERS]
     sensors += [Sensor(f"acc_{TRUCK_BODY[t]}", lin, f"{TRUCK_BODY[t]}_center") for t in (1, 2)]
     sensors += [Sensor("angacc_car", ang, "car_center")]
     sensors += [Sensor(f"angacc_{TRUCK_BODY[t]}", ang, f"{TRUCK_BODY[t]}_center") for t in (1, 2)]
+    if flexible:
+        sensors += [Sensor(f"acc_floor_{tag}", lin, f"floor_{tag}") for tag, _sx in FLOOR_POINTS]
     return tuple(sensors)
 
 
@@ -337,5 +347,5 @@ def paper_vehicle(params: Params, config: str = "passive", wheelset_input: str =
     passengers = tuple(PassengerPoint(tag, car_side, f"passenger_{tag}")
                        for tag, _sx, _sy in PASSENGERS)
     return Vehicle("liao_wang_2003", tuple(bodies), tuple(elements),
-                   _track(params, wheelset_input), _sensors(), passengers, _scene(params, h),
-                   config)
+                   _track(params, wheelset_input), _sensors(bending is not None), passengers,
+                   _scene(params, h), config)

@@ -228,6 +228,8 @@ class RunSpec:
         controller = None
         if entry.factory is not None:
             design = params if self.controller_params is None else self.load_params(self.controller_params)
+            if design.flexible_car_body.modes:  # the design model is the rigid 9-DOF (docs/model.md §9)
+                design = design.replace("flexible_car_body", modes=0)
             controller = make_controller(self.mode, design, wheelset_input=self.wheelset_input)
         sc = Scenario(params=params, profile=self.profile(params), duration=self.duration,
                       mode=entry.scenario_mode, controller=controller, dt=self.dt,

@@ -10,6 +10,7 @@ Both engines step the same blocks in the same order each step k → k+1 (dt):
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,7 +22,7 @@ from controllers.passive import ConstantVoltage
 from railmr_mj.messages import unknown_name
 from railmr_mj.metric_registry import evaluate
 from railmr_mj.model.analytic import check_wheelset_input
-from railmr_mj.model.params import Params, ParamsError
+from railmr_mj.model.params import Params
 from railmr_mj.model.track import RailProfile
 from railmr_mj.sim.devices import DEVICES, Device, DeviceError, make_device
 from railmr_mj.vocabulary import STATE_NAMES
@@ -33,6 +34,10 @@ SCENARIO_MODES = ("passive", "passive-off", "passive-on", "controlled")
 """Values of ``Scenario.mode`` (how the engine drives the dampers); not the registry of named
 controllers, ``controllers.registry.MODES``, that a RunSpec's ``mode`` names."""
 
+
+# The floor positions' comfort indices: loaded by name like the registry's built-in metrics
+# (railmr_mj.metric_registry), since sim/ sits below analysis/.
+FLOOR_METRICS = "railmr_mj.analysis.comfort"
 
 MAX_DT = 2e-3  # s: the largest step the convergence study covers (1e-3 s: within 1 %)
 POSITION_LIMIT = 1.0  # m or rad: far beyond any suspension travel; beyond it the run diverged
@@ -56,11 +61,13 @@ class SimulationDiverged(RuntimeError):
             super().__init__(f"simulation diverged at t = {t:.6g} s: {detail}"
                              f"{'; ' + hint if hint else ''}")
             return
-        limits = np.r_[np.full(9, POSITION_LIMIT), np.full(9, RATE_LIMIT)]
+        n = len(state) // 2  # 9, or 9 + the bending coordinates of a flexible car body
+        limits = np.r_[np.full(n, POSITION_LIMIT), np.full(n, RATE_LIMIT)]
         ratio = np.where(np.isfinite(state), np.abs(state) / limits, np.inf)
         worst = int(np.argmax(ratio))
-        name = STATE_NAMES[worst % 9] + (" rate" if worst >= 9 else "")
-        unit = ("m" if worst % 3 == 0 else "rad") + ("/s" if worst >= 9 else "")
+        i = worst % n
+        name = (STATE_NAMES[i] if i < 9 else f"car bending coordinate {i - 8}") + (" rate" if worst >= n else "")
+        unit = ("m" if i < 9 and i % 3 == 0 else "rad" if i < 9 else "") + ("/s" if worst >= n else "")
         bound = f"limit {limits[worst]:g} {unit}"
         super().__init__(
             f"simulation diverged at t = {t:.6g} s: {name} = {float(state[worst]):.4g} {unit} "
@@ -127,9 +134,6 @@ class Scenario:
         if self.mode not in SCENARIO_MODES:
             raise ValueError(unknown_name("mode", self.mode, SCENARIO_MODES))
         check_wheelset_input(self.wheelset_input)
-        if self.params.flexible_car_body.modes:  # the engines' runs are the rigid 9-DOF vehicle's
-            raise ParamsError("[flexible_car_body] modes > 0: no engine runs a flexible car body "
-                              "yet (railmr matrices and railmr modes show it); set modes = 0")
         for name in ("duration", "dt", "damper_substep"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -211,13 +215,22 @@ class Result:
     """Time series of one run (SI). Arrays have one row per engine step, t = 0 … duration.
 
     q, qd, qdd : (T, 9) coordinates, rates and accelerations in the order of docs/model.md §1.1.
-    passenger : (T, 4) vertical accelerations at [fr fl rr rl] (m/s², Equation 23).
+        With a flexible car body (docs/model.md §9) q and qd have 9 + m columns: the nine as
+        the bodies' centre sections move (the car body's bending included), then the engine's
+        own bending coordinates (analytic: the modal η_k; MuJoCo: the chain's hinge angles,
+        rad); qdd stays (T, 9), what the centre accelerometers measure.
+    passenger : (T, 4) vertical accelerations at [fr fl rr rl] (m/s², Equation 23), bending
+        included.
     deflection, deflection_rate : (T, 4) MR damper / secondary vertical deflections δ (m, m/s).
     force : (T, 4) secondary vertical damper force on the car body, positive up (N): the MR
         dampers', or for ``passive`` the viscous −csz·δ̇.
     force_desired : (T, 4) the controller's desired force (N), NaN where it has none.
     voltage_command, voltage : (T, 4) commanded and filtered damper voltages (V).
     rails : (T, 8) rail heights under the wheels w1 (m).
+    floor : (T, 3) or None
+        A flexible car body's vertical floor accelerations (m/s²) at EN 12299's positions
+        [above the leading bogie, car centre, above the trailing bogie]; None for a rigid car
+        body (its outputs stay the paper's). Their comfort indices join ``metrics()``.
     """
 
     t: np.ndarray
@@ -240,6 +253,7 @@ class Result:
     # The resolved RunSpec of a run started from one (``railmr_mj.simulate``, ``railmr run``):
     # level, seed, damper, device and every default filled; None for a bare Scenario.
     spec: Any = None
+    floor: np.ndarray | None = None
 
     @property
     def mode_name(self) -> str:
@@ -258,8 +272,13 @@ class Result:
         return evaluate(self, t_start, group="rms")
 
     def metrics(self, t_start: float = 0.0) -> dict[str, float]:
-        """Every registered metric from t_start (s), in its unit (``metric_units()``)."""
-        return evaluate(self, t_start)
+        """Every registered metric from t_start (s), in its unit (``metric_units()``); with a
+        flexible car body also the comfort indices at its floor positions
+        (``comfort.floor_<position>.<index>``, :func:`railmr_mj.analysis.comfort.floor_metrics`)."""
+        values = evaluate(self, t_start)
+        if self.floor is not None:
+            values.update(importlib.import_module(FLOOR_METRICS).floor_metrics(self, t_start))
+        return values
 
     def damper_power(self) -> np.ndarray:
         """Power (W) the dampers deliver to the vehicle, (T, 4): u·δ̇ (negative = dissipating)."""

@@ -11,13 +11,21 @@ runs inside the compiled loop.
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 from numba import njit
 
 from controllers.law import input_error
-from railmr_mj.model.analytic import build_matrices, passenger_matrix, state_space, static_equilibrium
+from railmr_mj.model.analytic import (
+    build_matrices,
+    floor_matrix,
+    passenger_matrix,
+    sensor_matrix,
+    state_space,
+    static_equilibrium,
+)
 from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.control_step import control_step
@@ -25,7 +33,8 @@ from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, kernel_advance, ke
 from railmr_mj.sim.engine_registry import register_engine
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
-__all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers"]
+__all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers",
+           "Outputs", "outputs"]
 
 
 def discretize_foh(A: np.ndarray, Bu: np.ndarray, Bw: np.ndarray, dt: float):
@@ -105,19 +114,21 @@ def controlled_segment(k0, k1, X, U, Uf, W, disc, S, dev, limits, out, ctl):  # 
     (``railmr_mj.sim.control_step.CompiledControl``) every ``ctl.every`` steps.
 
     ``disc`` = (Φ, Γu, Γw0, Γw1); ``dev`` = (kernel, state, params, dt, sub-steps, rest force);
-    ``limits`` = (q, q̇); ``out`` = (Co, D, H): y = Co x + D u + H w. Returns (first bad step or
-    −1, first step whose control input was not finite or −1); the command the device holds is
-    ``ctl.law.v``.
+    ``limits`` = (q, q̇); ``out`` = (Co, D, H, Sx): y = Co x + D u + H w, and the controller's
+    state Sx·x (18,) when Sx has rows (a bending car body: its centre section's), else x itself.
+    Returns (first bad step or −1, first step whose control input was not finite or −1); the
+    command the device holds is ``ctl.law.v``.
     """
     Phi, Gu, Gw0, Gw1 = disc
     kind, st, pk, dt, nsub, f_rest = dev
-    Co, D, H = out
+    Co, D, H, Sx = out
     every, v = ctl.every, ctl.law.v
     buf = step_buffers(X, W, S)
     for a in range(k0, k1, every):
         b = min(a + every, k1)
         y = Co @ X[a] + D @ U[a] + H @ W[a]
-        if not control_step(ctl, a, y, U[a], X[a]):
+        x = X[a] if Sx.shape[0] == 0 else Sx @ X[a]
+        if not control_step(ctl, a, y, U[a], x):
             return -1, a
         bad = advance_steps(a, b, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, kind, st, pk, v, dt, nsub,
                             f_rest, limits[0], limits[1], buf)
@@ -126,49 +137,95 @@ def controlled_segment(k0, k1, X, U, Uf, W, disc, S, dev, limits, out, ctl):  # 
     return -1, -1
 
 
+class Outputs(NamedTuple):
+    """What a run's controller and Result read from the state x = [q; q̇] (n coordinates):
+    y = Co x + D u + H w the nine accelerations the centre sensors measure (q̈ itself for the
+    rigid vehicle), Sx (18 × 2n) the state the controller sees (the centre sections' [q; q̇];
+    no rows for the rigid vehicle: x itself), Cs (9 × n) the sensors' rows on q (None: the
+    identity, never multiplied), P and F the passenger and floor rows (F None: rigid)."""
+
+    Co: np.ndarray
+    D: np.ndarray
+    H: np.ndarray
+    Sx: np.ndarray
+    Cs: np.ndarray | None
+    P: np.ndarray
+    F: np.ndarray | None
+
+
+def outputs(sc: Scenario, ss) -> Outputs:
+    """The run's :class:`Outputs` (docs/model.md §9: a bending car body's sensors measure its
+    bending; the rigid vehicle's matrices are the state space's own, so its numbers stay)."""
+    Cs = sensor_matrix(sc.params)
+    P, F = passenger_matrix(sc.params), floor_matrix(sc.params)
+    if Cs is None:
+        return Outputs(ss.Co, ss.D, ss.H, np.zeros((0, ss.A.shape[0])), None, P, F)
+    Sx = np.kron(np.eye(2), Cs)
+    return Outputs(np.ascontiguousarray(Cs @ ss.Co), np.ascontiguousarray(Cs @ ss.D),
+                   np.ascontiguousarray(Cs @ ss.H), np.ascontiguousarray(Sx), Cs, P, F)
+
+
 @register_engine("analytic", "exact FOH state-space stepping of docs/model.md §1.6 (compiled)")
 def run(sc: Scenario, progress: bool = False) -> Result:
-    """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.sim.scenario.Result`."""
+    """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.sim.scenario.Result`.
+
+    The state has 2n entries, n = 9 for the rigid vehicle and 9 + modes with a bending car body
+    (docs/model.md §9)."""
     start = time.perf_counter()
     p = sc.params
     mat = build_matrices(p, sc.config, sc.wheelset_input)
     ss = state_space(mat)
+    out = outputs(sc, ss)
     S = np.ascontiguousarray(mat.damper_jacobian)
+    n = S.shape[1]
     T, dt = sc.n_steps, sc.dt
     t = np.arange(T + 1) * dt
     w1, w1d = wheelset_inputs(sc.profile, t, p.vehicle)
     W = np.ascontiguousarray(np.hstack([w1, w1d]))
     Phi, Gu, Gw0, Gw1 = discretize_foh(ss.A, ss.B, ss.G, dt)
 
-    X = np.zeros((T + 1, 18))
+    X = np.zeros((T + 1, 2 * n))
     # Start in static equilibrium under the initial rail heights (no start-up jolt).
-    X[0, :9] = static_equilibrium(mat, w1[0])
+    X[0, :n] = static_equilibrium(mat, w1[0])
     U = np.zeros((T + 1, 4))
     Uf = np.zeros((T + 1, 4))
     dev = sc.make_device()
-    dev.start(S @ X[0, :9], S @ X[0, 9:])
+    dev.start(S @ X[0, :n], S @ X[0, n:])
     port = ControlPort(sc, dev, idle_every=2000)
-    kernel_force(dev.kernel, dev.state, dev.params, S @ X[0, :9], S @ X[0, 9:], port.command,
+    kernel_force(dev.kernel, dev.state, dev.params, S @ X[0, :n], S @ X[0, n:], port.command,
                  dev.f_rest, U[0], Uf[0])
     ctl = port.compiled_loop()
     if ctl is None:
-        _loop(sc, ss, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, port, progress)
+        _loop(sc, out, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, port, progress)
     else:
-        _loop_compiled_control(sc, ss, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, ctl, progress)
+        _loop_compiled_control(sc, out, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, ctl, progress)
     port.finish()
 
     return make_result(sc, ss, S, t, X, U, Uf, W, w1, dev, port.voltage_command, port.force_desired,
-                       time.perf_counter() - start)
+                       time.perf_counter() - start, out)
 
 
 def make_result(sc: Scenario, ss, S, t, X, U, Uf, W, w1, dev, voltage_command, force_desired,
-                wall: float) -> Result:
-    """The Result of a finished run: outputs from the stepped states (shared with the batch)."""
-    q, qd = X[:, :9], X[:, 9:]
+                wall: float, out: Outputs | None = None) -> Result:
+    """The Result of a finished run: outputs from the stepped states (shared with the batch).
+
+    With a bending car body (``out.Cs``) q and q̇ hold the centre sections' nine coordinates
+    (what MuJoCo's middle segment holds) then η; q̈ the nine centre sensors' accelerations."""
+    out = outputs(sc, ss) if out is None else out
+    n = S.shape[1]
+    q, qd = X[:, :n], X[:, n:]
     qdd = X @ ss.Co.T + U @ ss.D.T + W @ ss.H.T
     viscous = dev.reported_force(qd @ S.T)
+    floor = None
+    if out.Cs is None:
+        q_out, qd_out, qdd_out = q, qd, qdd
+    else:
+        q_out = np.hstack([q @ out.Cs.T, q[:, 9:]])
+        qd_out = np.hstack([qd @ out.Cs.T, qd[:, 9:]])
+        qdd_out = qdd @ out.Cs.T
+        floor = qdd @ out.F.T
     return Result(
-        t=t, q=q, qd=qd, qdd=qdd, passenger=qdd @ passenger_matrix(sc.params).T,
+        t=t, q=q_out, qd=qd_out, qdd=qdd_out, passenger=qdd @ out.P.T,
         deflection=q @ S.T, deflection_rate=qd @ S.T,
         force=U if viscous is None else viscous, force_desired=force_desired,
         voltage_command=voltage_command, voltage=Uf, rails=w1,
@@ -176,18 +233,19 @@ def make_result(sc: Scenario, ss, S, t, X, U, Uf, W, w1, dev, voltage_command, f
         meta={"n_steps": sc.n_steps, "damper_substeps": dev.nsub, "wheelset_input": sc.wheelset_input,
               "profile": sc.profile.description, "device": dev.name,
               "mode_name": sc.name or sc.mode},
+        floor=floor,
     )
 
 
 _CHUNK = 2000  # engine steps per compiled call of a run with a compiled law (progress updates)
 
 
-def _loop_compiled_control(sc, ss, S, t, X, U, Uf, W, disc, dev, ctl, progress) -> None:
+def _loop_compiled_control(sc, out: Outputs, S, t, X, U, Uf, W, disc, dev, ctl, progress) -> None:
     """The run with the compiled control step inside the compiled loop (``controlled_segment``)."""
     T, every = sc.n_steps, ctl.every
     chunk = max(every, _CHUNK // every * every)
     args = (disc, S, (dev.kernel, dev.state, dev.params, sc.dt, dev.nsub, dev.f_rest),
-            (POSITION_LIMIT, RATE_LIMIT), (ss.Co, ss.D, ss.H), ctl)
+            (POSITION_LIMIT, RATE_LIMIT), (out.Co, out.D, out.H, out.Sx), ctl)
     bar = progress_bar(sc, "analytic", progress)
     for k0 in range(0, T, chunk):
         k1 = min(k0 + chunk, T)
@@ -202,18 +260,20 @@ def _loop_compiled_control(sc, ss, S, t, X, U, Uf, W, disc, dev, ctl, progress) 
     bar.close()
 
 
-def _loop(sc, ss, S, t, X, U, Uf, W, disc, dev, port, progress) -> None:
+def _loop(sc, out: Outputs, S, t, X, U, Uf, W, disc, dev, port, progress) -> None:
     """Control steps between compiled segments (one engine step each for a Python device)."""
     Phi, Gu, Gw0, Gw1 = disc
     T, dt = sc.n_steps, sc.dt
     python_device = dev.kernel == KERNEL_PYTHON
     every = 1 if python_device else port.every
+    n = S.shape[1]
     bar = progress_bar(sc, "analytic", progress)
     for k0 in range(0, T, every):
         k1 = min(k0 + every, T)
         bar.update((k1 - k0) * dt)
         if port.due(k0):
-            port.update(k0, float(t[k0]), ss.Co @ X[k0] + ss.D @ U[k0] + ss.H @ W[k0], U[k0], X[k0])
+            x = X[k0] if out.Cs is None else out.Sx @ X[k0]
+            port.update(k0, float(t[k0]), out.Co @ X[k0] + out.D @ U[k0] + out.H @ W[k0], U[k0], x)
         bad = segment(k0, k1, X, U, Uf, W, Phi, Gu, Gw0, Gw1, S, dev.kernel, dev.state,
                        dev.params, port.command, dt, dev.nsub, dev.f_rest, POSITION_LIMIT, RATE_LIMIT)
         if bad >= 0:
@@ -223,5 +283,5 @@ def _loop(sc, ss, S, t, X, U, Uf, W, disc, dev, port, progress) -> None:
             raise SimulationDiverged(float(t[bad]), X[bad].copy(), "check the track level and parameters")
         if python_device:
             x0, x1 = X[k0], X[k1]
-            U[k1] = dev.advance(S @ x0[:9], S @ x0[9:], S @ x1[:9], S @ x1[9:], port.command, dt)
+            U[k1] = dev.advance(S @ x0[:n], S @ x0[n:], S @ x1[:n], S @ x1[n:], port.command, dt)
     bar.close()

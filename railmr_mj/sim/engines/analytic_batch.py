@@ -75,19 +75,20 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[Result]:
     ss = state_space(mat)
     S = np.ascontiguousarray(mat.damper_jacobian)
     T, dt, n = sc0.n_steps, sc0.dt, len(scenarios)
+    m = S.shape[1]  # coordinates: 9, or 9 + modes with a bending car body
     t = np.arange(T + 1) * dt
     disc = discretize_foh(ss.A, ss.B, ss.G, dt)
-    X, U, Uf = np.zeros((n, T + 1, 18)), np.zeros((n, T + 1, 4)), np.zeros((n, T + 1, 4))
+    X, U, Uf = np.zeros((n, T + 1, 2 * m)), np.zeros((n, T + 1, 4)), np.zeros((n, T + 1, 4))
     W = np.zeros((n, T + 1, 16))
     rails, devices, cmds = [], [], np.zeros((n, 4))
     for i, sc in enumerate(scenarios):
         w1, w1d = wheelset_inputs(sc.profile, t, sc.params.vehicle)
         W[i] = np.hstack([w1, w1d])
         rails.append(w1)
-        X[i, 0, :9] = static_equilibrium(mat, w1[0])  # as the single-run engine: no start-up jolt
+        X[i, 0, :m] = static_equilibrium(mat, w1[0])  # as the single-run engine: no start-up jolt
         dev = sc.make_device()
-        dev.start(S @ X[i, 0, :9], S @ X[i, 0, 9:])
-        kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :9], S @ X[i, 0, 9:], cmds[i],
+        dev.start(S @ X[i, 0, :m], S @ X[i, 0, m:])
+        kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :m], S @ X[i, 0, m:], cmds[i],
                      dev.f_rest, U[i, 0], Uf[i, 0])
         ctl = sc.make_controller()
         if ctl is not None:

@@ -27,7 +27,7 @@ from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.devices import KERNEL_PYTHON
 from railmr_mj.sim.engine_registry import register_engine
-from railmr_mj.sim.mujoco import diagnostics, stepping
+from railmr_mj.sim.mujoco import chain, diagnostics, stepping
 from railmr_mj.sim.mujoco.linearize import mujoco_matrices
 from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_qpos
 from railmr_mj.sim.scenario import Result, Scenario, SimulationDiverged, state_ok
@@ -95,8 +95,14 @@ def _prepare(sc: Scenario) -> _Run:
     wforce = np.zeros_like(wv)
     wforce[:-1] = wheel_inertia * np.diff(wv, axis=0) / sc.dt
     # Static equilibrium under the initial rail heights, from MuJoCo's own stiffness.
-    mat = mujoco_matrices(p, sc.config, sc.wheelset_input)
-    data.qpos[lay.vehicle_qpos] = static_equilibrium(mat, w1[0])
+    if lay.bending_qpos.size:  # a flexible car body's chain: checked for RK4 first (chain.py)
+        fm = chain.free_model(model)
+        if sc.integrator == "RK4":
+            chain.check_rk4_stable(fm, sc.dt, p)
+        data.qpos[fm.qpos] = chain.static_equilibrium(model, lay, fm, p, sc.wheelset_input, w1[0])
+    else:
+        mat = mujoco_matrices(p, sc.config, sc.wheelset_input)
+        data.qpos[lay.vehicle_qpos] = static_equilibrium(mat, w1[0])
     return _Run(model, data, lay, wq, wv, wforce, w1)
 
 
@@ -109,7 +115,8 @@ def run(sc: Scenario, progress: bool = False) -> Result:
     except mujoco.FatalError as exc:  # the steps report their own (stepping.steps)
         raise diagnostics.MuJoCoFailed(0.0, np.zeros(18), str(exc), setup=True) from exc
     T = sc.n_steps
-    X = np.zeros((T + 1, 18))
+    n = r.lay.state_qpos.size  # 9, or 9 + the chain's hinges of a flexible car body
+    X = np.zeros((T + 1, 2 * n))
     defl, rate = np.zeros((T + 1, 4)), np.zeros((T + 1, 4))
     U, Uf = np.zeros((T + 1, 4)), np.zeros((T + 1, 4))
     sens = np.zeros((T + 1, r.model.nsensordata))
@@ -121,7 +128,7 @@ def run(sc: Scenario, progress: bool = False) -> Result:
     defl -= lay.damper_rest_length
     viscous = dev.reported_force(rate)  # MuJoCo applies the viscous damper in the tendons
     return Result(
-        t=np.arange(T + 1) * sc.dt, q=X[:, :9], qd=X[:, 9:],
+        t=np.arange(T + 1) * sc.dt, q=X[:, :n], qd=X[:, n:],
         qdd=lay.vehicle_acc_signs * sens[:, lay.vehicle_acc_sensors],
         passenger=sens[:, lay.passenger_sensors], deflection=defl, deflection_rate=rate,
         force=U if viscous is None else viscous, force_desired=port.force_desired,
@@ -130,6 +137,7 @@ def run(sc: Scenario, progress: bool = False) -> Result:
         meta={"n_steps": T, "damper_substeps": dev.nsub, "wheelset_input": sc.wheelset_input,
               "integrator": sc.integrator, "profile": sc.profile.description, "device": dev.name,
               "mode_name": sc.name or sc.mode},
+        floor=sens[:, lay.floor_sensors] if lay.floor_sensors.size else None,
     )
 
 
@@ -181,7 +189,7 @@ def _loop(sc, r: _Run, dev, port, X, defl, rate, U, Uf, sens, progress) -> None:
             stepping.steps(k, k1, lp, port.command)
         last = k1 - 1
         if law is None and last < T and port.due(last):
-            port.update(last, float(t[last]), acc_sign * sens[last, acc_idx], U[last], X[last])
+            port.update(last, float(t[last]), acc_sign * sens[last, acc_idx], U[last], _rigid(X[last]))
         if last - checked >= _SEGMENT or last == T:
             _check(data, X[last], float(t[last]), bar, "try a smaller dt or check the track level")
             bar.update((last - checked) * dt)
@@ -209,7 +217,10 @@ def _bundles(sc: Scenario, r: _Run, dev, X, defl, rate, U, Uf, sens) -> stepping
     """The MjData views, index arrays, records and compiled device of ``stepping``."""
     data, lay = r.data, r.lay
     ints = {name: np.ascontiguousarray(getattr(lay, name), dtype=np.int64) for name in (
-        "wheelset_qpos", "wheelset_dof", "vehicle_qpos", "vehicle_dof", "damper_tendons", "actuators")}
+        "wheelset_qpos", "wheelset_dof", "damper_tendons", "actuators")}
+    # The recorded state: q then the chain's hinges of a flexible car body.
+    ints["vehicle_qpos"] = np.ascontiguousarray(lay.state_qpos, dtype=np.int64)
+    ints["vehicle_dof"] = np.ascontiguousarray(lay.state_dof, dtype=np.int64)
     act = stepping.Actuate(
         dev.plant_config == "mr", data.ten_length, data.ten_velocity, data.ctrl, data.qpos, data.qvel,
         ints["damper_tendons"], ints["actuators"], ints["vehicle_qpos"], ints["vehicle_dof"],
@@ -228,11 +239,19 @@ def _next_control(port: ControlPort, k: int) -> int:
     return -(-k // port.every) * port.every
 
 
+def _rigid(x: np.ndarray) -> np.ndarray:
+    """The controller's state [q; q̇] (18,) out of a run's (2n,): the nine coordinates, the
+    middle segment's for a flexible car body (its centre section, docs/model.md §9)."""
+    n = x.size // 2
+    return x if n == 9 else np.concatenate([x[:9], x[n:n + 9]])
+
+
 def _check(data, x, t: float, bar, hint: str, warnings: bool = True) -> None:
     """MuJoCo resets a simulation that blows up and carries on: its warnings must stop us
     (reported at the time and joint of MuJoCo's first warning, not from the reset state)."""
     warned = warnings and _mujoco_warned(data)
-    if warned or not state_ok(x[:9], x[9:]):
+    n = x.size // 2
+    if warned or not state_ok(x[:n], x[n:]):
         bar.close()
         if warned:
             raise diagnostics.divergence(data.model, t, x.copy(), "check the parameters or try a smaller dt")

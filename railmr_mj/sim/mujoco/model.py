@@ -18,7 +18,7 @@ rail acceleration across the step, ``w1ddot``, for second-order accuracy of the 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -26,7 +26,7 @@ import numpy as np
 from railmr_mj.model.analytic import check_wheelset_input
 from railmr_mj.model.params import Params, default_params
 from railmr_mj.model.vehicle import Track, Vehicle
-from railmr_mj.model.vehicle_paper import paper_vehicle
+from railmr_mj.model.vehicle_paper import FLOOR_POINTS, paper_vehicle
 from railmr_mj.sim.mujoco import diagnostics
 from railmr_mj.sim.mujoco.builder import build_mjcf
 
@@ -99,6 +99,12 @@ class Layout:
         q̈ = vehicle_acc_signs · sensordata[vehicle_acc_sensors] (about the design geometry).
     config, gravity : str, bool
         What the model was built with.
+    bending_qpos, bending_dof : int arrays (m,)
+        A flexible car body's chain: qpos / qvel addresses of its hinges (docs/model.md §9), in
+        joint order; empty for a rigid car body.
+    floor_sensors : int array (3,) or (0,)
+        sensordata index of the vertical acceleration at a flexible car body's floor positions
+        [leading, centre, trailing] (``acc_floor_*``); empty for a rigid car body.
     """
 
     vehicle_qpos: np.ndarray
@@ -115,6 +121,33 @@ class Layout:
     vehicle_acc_signs: np.ndarray
     config: str
     gravity: bool
+    bending_qpos: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    bending_dof: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    floor_sensors: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    @property
+    def state_qpos(self) -> np.ndarray:
+        """qpos addresses of the run's state: q (9) then the chain's hinges (none if rigid)."""
+        return np.concatenate([self.vehicle_qpos, self.bending_qpos])
+
+    @property
+    def state_dof(self) -> np.ndarray:
+        """qvel addresses of the run's state, in the order of :attr:`state_qpos`."""
+        return np.concatenate([self.vehicle_dof, self.bending_dof])
+
+
+def _bending(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chain's hinges (every joint that is neither a coordinate of q nor a wheelset's), in
+    joint order, as (qpos, qvel) addresses, and the floor sensors' vertical components."""
+    known = set(VEHICLE_JOINTS) | set(WHEELSET_JOINTS)
+    hinges = [j for j in range(model.njnt) if model.joint(j).name not in known]
+    floor = []
+    for tag, _sx in FLOOR_POINTS:
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"acc_floor_{tag}")
+        if sid >= 0:
+            floor.append(int(model.sensor_adr[sid]) + 2)
+    return (np.array([model.jnt_qposadr[j] for j in hinges], dtype=int),
+            np.array([model.jnt_dofadr[j] for j in hinges], dtype=int), np.array(floor, dtype=int))
 
 
 def _layout(model: mujoco.MjModel, config: str, gravity: bool) -> Layout:
@@ -146,12 +179,14 @@ def _layout(model: mujoco.MjModel, config: str, gravity: bool) -> Layout:
     acc = _acc_sensors(_NAMED)
     acc_idx = [sens[name][comp] for name, comp, _ in acc]
     acc_sign = [sign for _, _, sign in acc]
+    bq, bd, floor = _bending(model)
     return Layout(
         vehicle_qpos=vq, vehicle_dof=vd, wheelset_qpos=wq, wheelset_dof=wd,
         damper_tendons=ten, element_tendons=elements_arr, damper_rest_length=rest,
         actuators=act, sensors=sens,
         passenger_sensors=passenger, vehicle_acc_sensors=np.array(acc_idx, dtype=int),
         vehicle_acc_signs=np.array(acc_sign), config=config, gravity=gravity,
+        bending_qpos=bq, bending_dof=bd, floor_sensors=floor,
     )
 
 

@@ -72,7 +72,7 @@ class Actuate(NamedTuple):
     rate: np.ndarray  # (T+1, 4) their rates (m/s)
     U: np.ndarray  # (T+1, 4) device forces (N)
     Uf: np.ndarray  # (T+1, 4) device's filtered command (V)
-    X: np.ndarray  # (T+1, 18) vehicle state [q; q̇]
+    X: np.ndarray  # (T+1, 2n) vehicle state [q; q̇] (n = 9, or 9 + the chain's hinges)
     kind: int  # the compiled device (railmr_mj/sim/devices.py): kernel, state, parameters
     state: np.ndarray
     params: np.ndarray
@@ -193,7 +193,9 @@ def control(k, n_steps, rec, cc, sensors):  # pragma: no cover (compiled)
     y = np.empty(acc_i.size)
     for i in range(acc_i.size):
         y[i] = acc_sign[i] * sens[k, acc_i[i]]
-    return control_step(cc, k, y, U[k], X[k])
+    n = X.shape[1] // 2  # 9, or 9 + the chain's hinges: the law sees the nine (the centre's)
+    x = X[k] if n == 9 else np.concatenate((X[k, :9], X[k, n:n + 9]))
+    return control_step(cc, k, y, U[k], x)
 
 
 @functools.cache
