@@ -214,18 +214,24 @@ def make_result(sc: Scenario, ss, S, t, X, U, Uf, W, w1, dev, voltage_command, f
     out = outputs(sc, ss) if out is None else out
     n = S.shape[1]
     q, qd = X[:, :n], X[:, n:]
-    qdd = X @ ss.Co.T + U @ ss.D.T + W @ ss.H.T
     viscous = dev.reported_force(qd @ S.T)
     floor = None
     if out.Cs is None:
-        q_out, qd_out, qdd_out = q, qd, qdd
+        q_out, qd_out = q, qd
+        qdd_out = X @ ss.Co.T + U @ ss.D.T + W @ ss.H.T
+        passenger = qdd_out @ out.P.T
     else:
-        q_out = np.hstack([q @ out.Cs.T, q[:, 9:]])
-        qd_out = np.hstack([qd @ out.Cs.T, qd[:, 9:]])
-        qdd_out = qdd @ out.Cs.T
-        floor = qdd @ out.F.T
+        # Centre sensors, passenger points and floor in one product per input (the rigid
+        # run's count): rows [Cs; P; F] of q̈ = Co x + D u + H w, composed once per run.
+        rows = np.vstack([out.Cs, out.P, out.F])
+        y = X @ (rows @ ss.Co).T + U @ (rows @ ss.D).T + W @ (rows @ ss.H).T
+        qdd_out, passenger, floor = y[:, :9], y[:, 9:13], y[:, 13:]
+        bend = out.Cs[:, 9:].T  # the centre sections' share of η (Cs = [I | bend])
+        q_out, qd_out = q.copy(), qd.copy()
+        q_out[:, :9] += q[:, 9:] @ bend
+        qd_out[:, :9] += qd[:, 9:] @ bend
     return Result(
-        t=t, q=q_out, qd=qd_out, qdd=qdd_out, passenger=qdd @ out.P.T,
+        t=t, q=q_out, qd=qd_out, qdd=qdd_out, passenger=passenger,
         deflection=q @ S.T, deflection_rate=qd @ S.T,
         force=U if viscous is None else viscous, force_desired=force_desired,
         voltage_command=voltage_command, voltage=Uf, rails=w1,

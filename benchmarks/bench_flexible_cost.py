@@ -1,0 +1,87 @@
+"""What a flexible car body costs (issue 22 item 7; docs/performance.md).
+
+1. The analytic engine: a run with the 3 bending modes of examples/flexible_car_body.toml
+   against the same run of today's rigid 9-DOF vehicle (target ≤ 1.5×), per mode.
+2. The MuJoCo engine: the chain's run cost per engine step against bare ``mujoco.mj_step`` of
+   the same compiled model (same step, integrator and state), and the rigid model's ratio.
+
+Wall times are the engine's (``simulate`` of a built Scenario: the track, parameters and
+controller are made once, outside the timing), the median of ``--repeat`` runs after one warm-up
+run (numba compiled, caches warm), so they measure stepping and outputs, not start-up. Run from
+the repository root:
+
+    python benchmarks/bench_flexible_cost.py [--duration 20] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+from railmr_mj.model.params import load_params
+from railmr_mj.sim.mujoco.model import load_model
+from railmr_mj.sim.runspec import RunSpec
+from railmr_mj.sim.simulate import simulate
+
+EXAMPLE = "examples/flexible_car_body.toml"
+MODES = ("passive", "passive-on", "skyhook", "semiactive-kf")
+
+
+def median_wall(spec: RunSpec, repeat: int) -> float:
+    """Median wall time (s) of ``repeat`` engine runs of ``spec``'s Scenario after a warm-up."""
+    sc = spec.scenario()
+    simulate(sc, spec.engine)
+    out = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        simulate(sc, spec.engine)
+        out.append(time.perf_counter() - start)
+    return float(np.median(out))
+
+
+def bare_step_cost(params_path: str | None, dt: float, steps: int, repeat: int) -> float:
+    """Median time (s) per ``mujoco.mj_step`` of the engine's model (RK4 at ``dt``) from rest."""
+    p = load_params(params_path) if params_path else load_params()
+    model, _lay = load_model(p, config="mr")
+    model.opt.timestep = dt
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    data = mujoco.MjData(model)
+    out = []
+    for _ in range(repeat + 1):
+        mujoco.mj_resetData(model, data)
+        start = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(model, data)
+        out.append((time.perf_counter() - start) / steps)
+    return float(np.median(out[1:]))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=20.0, help="analytic run length (s)")
+    ap.add_argument("--mujoco-duration", type=float, default=5.0, help="MuJoCo run length (s)")
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+
+    print(f"1. analytic engine, {args.duration:g} s runs (fra6, dt 5e-4 s), median of {args.repeat}:")
+    print(f"   {'mode':<15} {'rigid (s)':>10} {'3 modes (s)':>12} {'ratio':>7}")
+    for mode in MODES:
+        rigid = median_wall(RunSpec(mode=mode, duration=args.duration), args.repeat)
+        flex = median_wall(RunSpec(mode=mode, duration=args.duration, params=EXAMPLE), args.repeat)
+        print(f"   {mode:<15} {rigid:>10.3f} {flex:>12.3f} {flex / rigid:>6.2f}×")
+
+    T = args.mujoco_duration
+    print(f"\n2. MuJoCo engine, {T:g} s passive-on runs (RK4, dt 5e-4 s) against bare mj_step:")
+    print(f"   {'model':<22} {'run per step (µs)':>18} {'mj_step (µs)':>13} {'ratio':>7}")
+    for label, path in (("rigid (9 DOF)", None), ("chain (9 segments)", EXAMPLE)):
+        spec = RunSpec(mode="passive-on", duration=T, engine="mujoco", params=path)
+        run = median_wall(spec, args.repeat) / round(T / spec.dt)
+        bare = bare_step_cost(path, spec.dt, round(T / spec.dt), args.repeat)
+        print(f"   {label:<22} {run * 1e6:>18.1f} {bare * 1e6:>13.1f} {run / bare:>6.2f}×")
+
+
+if __name__ == "__main__":
+    main()
