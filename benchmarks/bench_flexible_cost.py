@@ -6,9 +6,9 @@
    the same compiled model (same step, integrator and state), and the rigid model's ratio.
 
 Wall times are the engine's (``simulate`` of a built Scenario: the track, parameters and
-controller are made once, outside the timing), the median of ``--repeat`` runs after one warm-up
-run (numba compiled, caches warm), so they measure stepping and outputs, not start-up. Run from
-the repository root:
+controller are made once, outside the timing), after one warm-up run (numba compiled, caches
+warm), so they measure stepping and outputs, not start-up; rigid and flexible runs alternate, so
+a busy machine slows both alike. Run from the repository root:
 
     python benchmarks/bench_flexible_cost.py [--duration 20] [--repeat 3]
 """
@@ -30,16 +30,19 @@ EXAMPLE = "examples/flexible_car_body.toml"
 MODES = ("passive", "passive-on", "skyhook", "semiactive-kf")
 
 
-def median_wall(spec: RunSpec, repeat: int) -> float:
-    """Median wall time (s) of ``repeat`` engine runs of ``spec``'s Scenario after a warm-up."""
-    sc = spec.scenario()
-    simulate(sc, spec.engine)
-    out = []
-    for _ in range(repeat):
-        start = time.perf_counter()
+def paired_walls(specs: tuple[RunSpec, RunSpec], repeat: int) -> np.ndarray:
+    """Wall times (s), shape (repeat, 2), of the two specs' Scenarios run in turn (one warm-up
+    each first): interleaved, so the machine's load falls on both alike."""
+    scenarios = [spec.scenario() for spec in specs]
+    for spec, sc in zip(specs, scenarios):
         simulate(sc, spec.engine)
-        out.append(time.perf_counter() - start)
-    return float(np.median(out))
+    out = np.zeros((repeat, 2))
+    for i in range(repeat):
+        for j, (spec, sc) in enumerate(zip(specs, scenarios)):
+            start = time.perf_counter()
+            simulate(sc, spec.engine)
+            out[i, j] = time.perf_counter() - start
+    return out
 
 
 def bare_step_cost(params_path: str | None, dt: float, steps: int, repeat: int) -> float:
@@ -63,22 +66,25 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0, help="analytic run length (s)")
     ap.add_argument("--mujoco-duration", type=float, default=5.0, help="MuJoCo run length (s)")
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args()
 
-    print(f"1. analytic engine, {args.duration:g} s runs (fra6, dt 5e-4 s), median of {args.repeat}:")
-    print(f"   {'mode':<15} {'rigid (s)':>10} {'3 modes (s)':>12} {'ratio':>7}")
+    print(f"1. analytic engine, {args.duration:g} s runs (fra6, dt 5e-4 s), {args.repeat} interleaved "
+          "pairs; ratio of the medians and of the fastest:")
+    print(f"   {'mode':<15} {'rigid (s)':>10} {'3 modes (s)':>12} {'median ratio':>13} {'min ratio':>10}")
     for mode in MODES:
-        rigid = median_wall(RunSpec(mode=mode, duration=args.duration), args.repeat)
-        flex = median_wall(RunSpec(mode=mode, duration=args.duration, params=EXAMPLE), args.repeat)
-        print(f"   {mode:<15} {rigid:>10.3f} {flex:>12.3f} {flex / rigid:>6.2f}×")
+        w = paired_walls((RunSpec(mode=mode, duration=args.duration),
+                          RunSpec(mode=mode, duration=args.duration, params=EXAMPLE)), args.repeat)
+        med, low = np.median(w, axis=0), w.min(axis=0)
+        print(f"   {mode:<15} {med[0]:>10.3f} {med[1]:>12.3f} {med[1] / med[0]:>12.2f}× "
+              f"{low[1] / low[0]:>9.2f}×")
 
     T = args.mujoco_duration
     print(f"\n2. MuJoCo engine, {T:g} s passive-on runs (RK4, dt 5e-4 s) against bare mj_step:")
     print(f"   {'model':<22} {'run per step (µs)':>18} {'mj_step (µs)':>13} {'ratio':>7}")
     for label, path in (("rigid (9 DOF)", None), ("chain (9 segments)", EXAMPLE)):
         spec = RunSpec(mode="passive-on", duration=T, engine="mujoco", params=path)
-        run = median_wall(spec, args.repeat) / round(T / spec.dt)
+        run = float(np.median(paired_walls((spec, spec), args.repeat)[:, 0])) / round(T / spec.dt)
         bare = bare_step_cost(path, spec.dt, round(T / spec.dt), args.repeat)
         print(f"   {label:<22} {run * 1e6:>18.1f} {bare * 1e6:>13.1f} {run / bare:>6.2f}×")
 

@@ -408,7 +408,7 @@ def test_floor_comfort_at_the_en12299_positions():
     assert set(FLOOR_LOCATIONS) <= block_f.keys() and not set(FLOOR_LOCATIONS) & block_r.keys()
     assert block_f.keys() - set(FLOOR_LOCATIONS) == block_r.keys()
     assert rigid.floor is None and flex.floor.shape == (len(flex.t), 3)
-    assert block_f["floor_centre"]["wb_rms"] > 3 * block_r["car"]["wb_rms"]  # measured 5.2×
+    assert block_f["floor_centre"]["wb_rms"] > 3 * block_r["car"]["wb_rms"]  # measured 8.1×
     # the centre floor is the car centre (the comfort block's "car", bending included)
     assert block_f["floor_centre"]["wb_rms"] == pytest.approx(block_f["car"]["wb_rms"], rel=1e-9)
 

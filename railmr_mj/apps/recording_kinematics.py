@@ -82,7 +82,7 @@ def display_pose(result: Result, params: Params, k: int, ex: float, plane: np.nd
     1 for a rigid wheelset): the vehicle follows a rail plane with heave and pitch scaled by
     it and roll unscaled (the wheelset map of :func:`railmr_mj.sim.mujoco.model.wheelset_qpos`).
     """
-    q, rails = result.q[k], result.rails[k]
+    q, rails = result.q[k, :9], result.rails[k]  # a flexible car body: its centre section
     if plane is None:
         return ex * q, ex * rails
     r0, g, h = plane[k]

@@ -67,10 +67,11 @@ class SimulationDiverged(RuntimeError):
         worst = int(np.argmax(ratio))
         i = worst % n
         name = (STATE_NAMES[i] if i < 9 else f"car bending coordinate {i - 8}") + (" rate" if worst >= n else "")
-        unit = ("m" if i < 9 and i % 3 == 0 else "rad" if i < 9 else "") + ("/s" if worst >= n else "")
-        bound = f"limit {limits[worst]:g} {unit}"
+        unit = "" if i >= 9 else ("m" if i % 3 == 0 else "rad") + ("/s" if worst >= n else "")
+        unit = f" {unit}" if unit else ""  # a bending coordinate's unit is the engine's
+        bound = f"limit {limits[worst]:g}{unit}"
         super().__init__(
-            f"simulation diverged at t = {t:.6g} s: {name} = {float(state[worst]):.4g} {unit} "
+            f"simulation diverged at t = {t:.6g} s: {name} = {float(state[worst]):.4g}{unit} "
             f"({bound} or non-finite){'; ' + hint if hint else ''}"
         )
 

@@ -210,7 +210,8 @@ def make_result(sc: Scenario, ss, S, t, X, U, Uf, W, w1, dev, voltage_command, f
     """The Result of a finished run: outputs from the stepped states (shared with the batch).
 
     With a bending car body (``out.Cs``) q and q̇ hold the centre sections' nine coordinates
-    (what MuJoCo's middle segment holds) then η; q̈ the nine centre sensors' accelerations."""
+    (what MuJoCo's middle segment holds) then η; q̈ the nine centre sensors' accelerations.
+    Then X is overwritten (the caller's run is done with it)."""
     out = outputs(sc, ss) if out is None else out
     n = S.shape[1]
     q, qd = X[:, :n], X[:, n:]
@@ -226,13 +227,17 @@ def make_result(sc: Scenario, ss, S, t, X, U, Uf, W, w1, dev, voltage_command, f
         rows = np.vstack([out.Cs, out.P, out.F])
         y = X @ (rows @ ss.Co).T + U @ (rows @ ss.D).T + W @ (rows @ ss.H).T
         qdd_out, passenger, floor = y[:, :9], y[:, 9:13], y[:, 13:]
-        bend = out.Cs[:, 9:].T  # the centre sections' share of η (Cs = [I | bend])
-        q_out, qd_out = q.copy(), qd.copy()
-        q_out[:, :9] += q[:, 9:] @ bend
-        qd_out[:, :9] += qd[:, 9:] @ bend
+    deflection, deflection_rate = q @ S.T, qd @ S.T
+    if out.Cs is not None:
+        # q, q̇ to the centre sections' coordinates in place (X is the run's own, done with):
+        # Cs = [I | bend], so only the nine gain the centre's share of η.
+        bend = out.Cs[:, 9:].T
+        q[:, :9] += q[:, 9:] @ bend
+        qd[:, :9] += qd[:, 9:] @ bend
+        q_out, qd_out = q, qd
     return Result(
         t=t, q=q_out, qd=qd_out, qdd=qdd_out, passenger=passenger,
-        deflection=q @ S.T, deflection_rate=qd @ S.T,
+        deflection=deflection, deflection_rate=deflection_rate,
         force=U if viscous is None else viscous, force_desired=force_desired,
         voltage_command=voltage_command, voltage=Uf, rails=w1,
         engine="analytic", mode=sc.mode, dt=sc.dt, wall_time=wall,
