@@ -25,6 +25,7 @@ from railmr_mj.model.vehicle_paper import CAR_BODY_FLEX, paper_vehicle
 from railmr_mj.sim.mujoco.builder import BEAM_SEGMENTS, build_mjcf, spec_from_vehicle
 from railmr_mj.sim.mujoco.linearize import free_frequencies, free_matrices, mujoco_modes
 from railmr_mj.sim.mujoco.model import load_model, set_wheelsets
+from railmr_mj.sim.runspec import RunSpec
 from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
 
@@ -433,3 +434,13 @@ def test_mujoco_refuses_an_unstable_chain_in_one_line():
     dt_ok = float(str(err.value).split("use --dt ")[1].split()[0])
     assert 5e-4 < dt_ok < 2e-3
     assert run(p, "mujoco", duration=0.05, dt=dt_ok).t.size > 0  # the advice runs
+
+
+def test_the_lqg_design_model_stays_rigid_and_runs_on_a_flexible_body():
+    spec = RunSpec(mode="semiactive", params=EXAMPLE, duration=0.5, settle=0.1)
+    sc = spec.scenario()
+    assert sc.controller.ss.A.shape == (18, 18)  # designed on the 9-DOF vehicle
+    assert sc.params.flexible_car_body.modes == 3  # run on the flexible one
+    res = simulate(sc, "analytic")
+    assert res.q.shape[1] == RIGID + 3 and np.isfinite(res.force).all()
+    assert np.abs(res.force).max() > 0  # the law acts
