@@ -10,7 +10,7 @@ controller are made once, outside the timing), after one warm-up run (numba comp
 warm), so they measure stepping and outputs, not start-up; rigid and flexible runs alternate, so
 a busy machine slows both alike. Run from the repository root:
 
-    python benchmarks/bench_flexible_cost.py [--duration 20] [--repeat 3]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_flexible_cost.py [--duration 20] [--repeat 7]
 """
 
 from __future__ import annotations
@@ -30,19 +30,22 @@ EXAMPLE = "examples/flexible_car_body.toml"
 MODES = ("passive", "passive-on", "skyhook", "semiactive-kf")
 
 
-def paired_walls(specs: tuple[RunSpec, RunSpec], repeat: int) -> np.ndarray:
-    """Wall times (s), shape (repeat, 2), of the two specs' Scenarios run in turn (one warm-up
-    each first): interleaved, so the machine's load falls on both alike."""
+def paired_walls(specs: tuple[RunSpec, RunSpec], repeat: int) -> tuple[np.ndarray, np.ndarray]:
+    """Wall and CPU times (s), each (repeat, 2), of the two specs' Scenarios run in turn (one
+    warm-up each first): interleaved, so the machine's load falls on both alike. CPU time is
+    the process's (every thread's): with ``OPENBLAS_NUM_THREADS=1`` it is the run's own work,
+    the steadiest figure on a shared machine."""
     scenarios = [spec.scenario() for spec in specs]
     for spec, sc in zip(specs, scenarios):
         simulate(sc, spec.engine)
-    out = np.zeros((repeat, 2))
+    wall, cpu = np.zeros((repeat, 2)), np.zeros((repeat, 2))
     for i in range(repeat):
         for j, (spec, sc) in enumerate(zip(specs, scenarios)):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             simulate(sc, spec.engine)
-            out[i, j] = time.perf_counter() - start
-    return out
+            wall[i, j] = time.perf_counter() - start
+            cpu[i, j] = time.process_time() - start_cpu
+    return wall, cpu
 
 
 def bare_step_cost(params_path: str | None, dt: float, steps: int, repeat: int) -> float:
@@ -70,21 +73,23 @@ def main() -> None:
     args = ap.parse_args()
 
     print(f"1. analytic engine, {args.duration:g} s runs (fra6, dt 5e-4 s), {args.repeat} interleaved "
-          "pairs; ratio of the medians and of the fastest:")
-    print(f"   {'mode':<15} {'rigid (s)':>10} {'3 modes (s)':>12} {'median ratio':>13} {'min ratio':>10}")
+          "pairs; medians (wall and CPU time) and their ratio, flexible / rigid:")
+    print(f"   {'mode':<15} {'rigid wall':>11} {'3 modes wall':>13} {'ratio':>7} {'rigid CPU':>10} "
+          f"{'3 modes CPU':>12} {'ratio':>7}")
     for mode in MODES:
-        w = paired_walls((RunSpec(mode=mode, duration=args.duration),
-                          RunSpec(mode=mode, duration=args.duration, params=EXAMPLE)), args.repeat)
-        med, low = np.median(w, axis=0), w.min(axis=0)
-        print(f"   {mode:<15} {med[0]:>10.3f} {med[1]:>12.3f} {med[1] / med[0]:>12.2f}× "
-              f"{low[1] / low[0]:>9.2f}×")
+        wall, cpu = paired_walls((RunSpec(mode=mode, duration=args.duration),
+                                  RunSpec(mode=mode, duration=args.duration, params=EXAMPLE)),
+                                 args.repeat)
+        w, c = np.median(wall, axis=0), np.median(cpu, axis=0)
+        print(f"   {mode:<15} {w[0]:>10.3f}s {w[1]:>12.3f}s {w[1] / w[0]:>6.2f}× {c[0]:>9.3f}s "
+              f"{c[1]:>11.3f}s {c[1] / c[0]:>6.2f}×")
 
     T = args.mujoco_duration
     print(f"\n2. MuJoCo engine, {T:g} s passive-on runs (RK4, dt 5e-4 s) against bare mj_step:")
     print(f"   {'model':<22} {'run per step (µs)':>18} {'mj_step (µs)':>13} {'ratio':>7}")
     for label, path in (("rigid (9 DOF)", None), ("chain (9 segments)", EXAMPLE)):
         spec = RunSpec(mode="passive-on", duration=T, engine="mujoco", params=path)
-        run = float(np.median(paired_walls((spec, spec), args.repeat)[:, 0])) / round(T / spec.dt)
+        run = float(np.median(paired_walls((spec, spec), args.repeat)[0][:, 0])) / round(T / spec.dt)
         bare = bare_step_cost(path, spec.dt, round(T / spec.dt), args.repeat)
         print(f"   {label:<22} {run * 1e6:>18.1f} {bare * 1e6:>13.1f} {run / bare:>6.2f}×")
 
