@@ -4,10 +4,15 @@ MuJoCo chain that discretises it independently, checked against closed forms and
 Everything here is eigenvalues, linear solves or short runs (the whole file costs a few
 seconds): the frequencies against f_k = (β_kL)²/(2πL²)·√(EI/ρA), the chain's convergence order,
 the two engines' agreement at the default N, the rigid limit, the static midspan deflection on
-the two bogie supports, and energy conservation with no damping anywhere.
+the two bogie supports, and energy conservation with no damping anywhere; then the engines'
+runs (issue 22 item 5): their agreement in time, the rigid limit of a run, the floor comfort
+at EN 12299's positions, the dampers' dissipation, the chain's stability refusal, the rigid LQG
+design model, and compiled against Python control.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import mujoco
 import numpy as np
@@ -444,3 +449,15 @@ def test_the_lqg_design_model_stays_rigid_and_runs_on_a_flexible_body():
     res = simulate(sc, "analytic")
     assert res.q.shape[1] == RIGID + 3 and np.isfinite(res.force).all()
     assert np.abs(res.force).max() > 0  # the law acts
+
+
+@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
+def test_compiled_and_python_control_agree_bit_for_bit_on_a_flexible_body(engine):
+    """The controller sees the nine centre accelerations and centre-section state either way
+    (the compiled control step inside the loop, or ``step`` called from Python)."""
+    spec = RunSpec(mode="skyhook", params=EXAMPLE, duration=0.5, engine=engine)
+    compiled = simulate(spec.scenario(), engine)
+    python = simulate(dataclasses.replace(spec.scenario(), compiled_control=False), engine)
+    np.testing.assert_array_equal(compiled.force, python.force)
+    np.testing.assert_array_equal(compiled.q, python.q)
+    assert np.abs(compiled.force).max() > 100  # N: the law acts
