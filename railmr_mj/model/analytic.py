@@ -211,7 +211,8 @@ def _vehicle(params: Params, config: str, wheelset_input: str) -> Vehicle:
 
 
 def static_equilibrium(mat: Matrices, w1: np.ndarray) -> np.ndarray:
-    """q (9,) at rest on rail heights w1 (8,): K q = Fw·[w1; 0]. Runs start here (no jolt)."""
+    """q (n,) at rest on rail heights w1 (8,): K q = Fw·[w1; 0]. Runs start here (no jolt).
+    n = 9, or 9 + modes with a flexible car body."""
     return np.linalg.solve(mat.K, mat.Fw[:, :8] @ np.asarray(w1, dtype=float))
 
 

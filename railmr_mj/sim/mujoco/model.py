@@ -10,6 +10,10 @@ with a :class:`Layout` of index arrays, so callers never look names up themselve
 - ``data.ctrl[layout.actuators]`` = u = [f_lr f_ll f_tr f_tl] (N, on the car body, upward);
 - ``data.ten_length[layout.damper_tendons] − layout.damper_rest_length`` = the secondary
   vertical deflections δ (m) at the MR dampers, ``data.ten_velocity[...]`` their rates.
+- with a flexible car body, ``data.qpos[layout.bending_qpos]`` are the chain's hinge angles
+  (rad; ``layout.state_qpos`` = q then those) and ``data.sensordata[layout.floor_sensors]`` the
+  vertical accelerations at its EN 12299 floor positions (docs/model.md §9.5); both are empty
+  for a rigid car body.
 
 The wheelsets are prescribed: call :func:`set_wheelsets` before every ``mj_step`` (with the
 rail acceleration across the step, ``w1ddot``, for second-order accuracy of the input).
