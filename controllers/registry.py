@@ -7,7 +7,9 @@ to signals a real vehicle measures; entries marked ``reference`` are bounds, nev
 
 To add a controller: write ``controllers/my_law.py`` with a class following
 :class:`controllers.base.Controller` and a factory ``make(params, dt, wheelset_input)``, then
-register it here with one :func:`register` call (name, description, label, style, citation).
+register it here with one :func:`register` call (name, description, label, style, marker,
+citation). Every built-in mode has its own colour and its own marker (``tests/test_registries.py``):
+in ``railmr compare``'s Pareto plot two rows at nearly the same point must both stay visible.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ class ModeEntry:
     label : str
         Short label of tables, figure legends and recordings.
     style : Mapping
-        Matplotlib line style (``color``, ``lw``, ``ls``).
+        Matplotlib line style (``color``, ``lw``, ``ls``); the colour is the mode's own.
     citation : str
         Where the law comes from.
     factory : callable or None
@@ -59,6 +61,10 @@ class ModeEntry:
         A row of ``railmr reproduce``'s Table 3.
     reference : bool
         A bound (reads the true state or uses an ideal device): never shown as achievable.
+    marker : str
+        Matplotlib marker of the mode's points (``railmr compare``'s figures), its own like the
+        colour; ``""``: the figures pick one no other mode uses. Apart from ``style`` because
+        the reproduction's spectra are lines of thousands of points, drawn without markers.
     """
 
     name: str
@@ -71,6 +77,7 @@ class ModeEntry:
     device: str = "spencer-mr"
     reproduction: bool = False
     reference: bool = False
+    marker: str = ""
 
     @property
     def row(self) -> str:
@@ -87,7 +94,7 @@ def row_key(name: str) -> str:
 
 def register(name: str, description: str, label: str, style: Mapping | None = None,
              citation: str = "", scenario_mode: str = "controlled", device: str = "spencer-mr",
-             reproduction: bool = False, reference: bool = False):
+             reproduction: bool = False, reference: bool = False, marker: str = ""):
     """Decorator: register a controller factory (or None, via ``register(...)(None)``)."""
     def wrap(factory: Factory | None) -> Factory | None:
         if name in MODES:
@@ -95,7 +102,7 @@ def register(name: str, description: str, label: str, style: Mapping | None = No
         if (factory is None) != (scenario_mode != "controlled"):
             raise ValueError(f"mode {name!r}: a controlled mode needs a factory, a fixed one none")
         MODES[name] = ModeEntry(name, description, label, dict(style or {}), citation, factory,
-                                scenario_mode, device, reproduction, reference)
+                                scenario_mode, device, reproduction, reference, marker)
         return factory
     return wrap
 
@@ -104,17 +111,17 @@ _PAPER = "Liao & Wang (2003), J. Intell. Mater. Syst. Struct. 14, 161–172"
 
 register("passive", "viscous secondary dampers csz (no MR damper)", "Passive",
          dict(color="0.35", lw=1.2), _PAPER + ", Table 3", scenario_mode="passive",
-         device="viscous", reproduction=True)(None)
+         device="viscous", reproduction=True, marker="s")(None)
 register("passive-off", "MR dampers at 0 V", "Passive Off", dict(color="tab:blue", lw=1.0),
-         _PAPER + ", Table 3", scenario_mode="passive-off", reproduction=True)(None)
+         _PAPER + ", Table 3", scenario_mode="passive-off", reproduction=True, marker="v")(None)
 register("passive-on", "MR dampers at the maximum voltage", "Passive On",
          dict(color="tab:orange", lw=1.0), _PAPER + ", Table 3", scenario_mode="passive-on",
-         reproduction=True)(None)
+         reproduction=True, marker="^")(None)
 
 
 @register("semiactive", "paper LQG (Q, R, Qf, Rf of docs/model.md §5) + Equation 20",
           "Semiactive (paper)", dict(color="tab:red", lw=1.2), _PAPER + ", Eqs. 17–20",
-          reproduction=True)
+          reproduction=True, marker="o")
 def _paper(params: Params, dt: float, wheelset_input: str) -> Controller:
     return LQGController(params, dt=dt, wheelset_input=wheelset_input)
 
@@ -122,7 +129,7 @@ def _paper(params: Params, dt: float, wheelset_input: str) -> Controller:
 @register("semiactive-kf", "paper LQG weights, estimator with correlated track noise",
           "Semiactive, correlated KF", dict(color="tab:purple", lw=1.0, ls="--"),
           _PAPER + ", with the correlated-noise Kalman filter (docs/model.md §5)",
-          reproduction=True)
+          reproduction=True, marker="D")
 def _correlated_kf(params: Params, dt: float, wheelset_input: str) -> Controller:
     # The track reaches the measured truck accelerations directly (H w): an estimator that
     # models that correlation tracks the state; the paper's treats it as small sensor noise.
@@ -135,38 +142,40 @@ register("semiactive-comfort", "acceleration-weighted LQG (car body + passenger 
          "correlated-noise estimator + Equation 20", "Semiactive, comfort LQG",
          dict(color="tab:green", lw=1.2, ls="--"),
          "railmr (controllers/comfort_lqg.py); output-weighted LQR, Anderson & Moore §3.4",
-         reproduction=True)(_comfort)
+         reproduction=True, marker="P")(_comfort)
 
 
 # A bound: the comfort LQR on the true state with an ideal actuator (any force).
 register("ideal-active", "comfort LQR on the true state, ideal force device (bound)",
          "Ideal active (bound)", dict(color="0.6", lw=1.0, ls=":"),
          "railmr; Karnopp-style reference: the comfort LQR of controllers/comfort_lqg.py",
-         device="ideal-force", reference=True)(_true_state_comfort)
+         device="ideal-force", reference=True, marker="*")(_true_state_comfort)
 
 
 # The semiactive laws of the benchmark (railmr compare): measured signals only.
 register("skyhook", "two-state skyhook per damper on the car-body velocity above it",
-         "Skyhook (on-off)", dict(color="tab:brown", lw=1.0), skyhook.CITATION)(skyhook.make)
+         "Skyhook (on-off)", dict(color="tab:brown", lw=1.0), skyhook.CITATION, marker="<")(skyhook.make)
 register("skyhook-continuous", "continuous skyhook per damper, force clipped to the damper's range",
-         "Skyhook (continuous)", dict(color="tab:brown", lw=1.0, ls="--"),
-         skyhook.CITATION_CONTINUOUS)(skyhook.make_continuous)
+         "Skyhook (continuous)", dict(color="navy", lw=1.0, ls="--"),
+         skyhook.CITATION_CONTINUOUS, marker=">")(skyhook.make_continuous)
 register("modal-skyhook", "skyhook on car-body bounce, pitch and roll, shared among the dampers",
-         "Modal skyhook", dict(color="tab:pink", lw=1.0), modal_skyhook.CITATION)(modal_skyhook.make)
+         "Modal skyhook", dict(color="tab:pink", lw=1.0), modal_skyhook.CITATION,
+         marker="h")(modal_skyhook.make)
 register("groundhook", "two-state groundhook per damper on the truck velocity below it",
-         "Groundhook", dict(color="tab:olive", lw=1.0), groundhook.CITATION)(groundhook.make)
+         "Groundhook", dict(color="tab:olive", lw=1.0), groundhook.CITATION, marker="p")(groundhook.make)
 register("hybrid", "skyhook–groundhook blend per damper (hybrid_alpha)", "Hybrid",
-         dict(color="tab:cyan", lw=1.0), hybrid.CITATION)(hybrid.make)
+         dict(color="tab:cyan", lw=1.0), hybrid.CITATION, marker="d")(hybrid.make)
+# Its desired force is the comfort LQG's, so its point often lies on that mode's: another hue.
 register("clipped-optimal", "comfort LQG desired force, Vmax·H((f_d − f)·f)", "Clipped optimal",
-         dict(color="tab:green", lw=1.0, ls="-."), clipped_optimal.CITATION)(clipped_optimal.make)
+         dict(color="goldenrod", lw=1.0, ls="-."), clipped_optimal.CITATION, marker="X")(clipped_optimal.make)
 register("lyapunov", "Vmax·H(−x̂ᵀ P Bᵢ fᵢ), V = xᵀPx on ride-comfort accelerations", "Lyapunov",
-         dict(color="tab:gray", lw=1.0, ls="-."), lyapunov.CITATION)(lyapunov.make)
+         dict(color="teal", lw=1.0, ls="-."), lyapunov.CITATION, marker="H")(lyapunov.make)
 
 # A bound: the same desired force clipped to dissipative, no 0 V floor, on the true state.
 register("ideal-semiactive", "comfort LQR on the true state, ideal semiactive device (bound)",
-         "Ideal semiactive (bound)", dict(color="0.6", lw=1.0, ls="-."),
+         "Ideal semiactive (bound)", dict(color="magenta", lw=1.0, ls="-."),
          "railmr; the ideal semiactive damper of Karnopp et al. (1974) with the comfort LQR force",
-         device="ideal-semiactive", reference=True)(_true_state_comfort)
+         device="ideal-semiactive", reference=True, marker="8")(_true_state_comfort)
 
 
 def controller_names() -> tuple[str, ...]:

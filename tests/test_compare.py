@@ -5,9 +5,14 @@ from __future__ import annotations
 import json
 
 import pytest
+from matplotlib.colors import to_rgba
+from matplotlib.container import ErrorbarContainer
 
+from controllers.registry import MODES
 from railmr_mj.apps.cli import main
-from railmr_mj.apps.compare_spec import PASSIVE_BEST, CompareSpec
+from railmr_mj.apps.compare_report import figure_style, pareto_figure, speed_figure
+from railmr_mj.apps.compare_spec import PASSIVE_BEST, CompareSpec, Condition
+from railmr_mj.apps.compare_summary import CompareSummary, ControllerSummary, Ranking, RankRow, Stat
 from railmr_mj.apps.sweep_spec import SweepError
 from railmr_mj.vocabulary import TABLE3_KEYS
 
@@ -105,3 +110,42 @@ def test_rerun_writes_one_comparison_recording_per_operating_point(tmp_path):
     assert [f.name for f in files] == ["fra6_150kmh_seed1.rrd", "fra6_250kmh_seed1.rrd"]
     roots = {c.entity_path.split("/")[1] for c in RrdReader(files[0]).stream()}
     assert {"skyhook", "passive-on", PASSIVE_BEST} <= roots
+
+
+# --- figures (synthetic summaries: no simulation) ---------------------------------------------
+
+def _summary(names, seeds: int, speeds=(120.0, 200.0)):
+    """A CompareSummary of made-up numbers, row i a little worse than row i − 1."""
+    def stat(mean, std):
+        return Stat(mean, std if seeds > 1 else 0.0, seeds)
+
+    ranks = tuple(Ranking(Condition(v, "fra6", 1.0), tuple(
+        RankRow(c, stat(4e-3 + 1e-4 * i, 2e-4), stat(1.5, 0.05), stat(1e-3, 5e-5), stat(500.0, 30.0), {}, {})
+        for i, c in enumerate(names))) for v in speeds)
+    ctrl = {c: ControllerSummary(c, {"car": {"wb_rms": 4e-3 + 1e-4 * i}}, {}, 1e-3, 500.0, -10.0, 0.1, {})
+            for i, c in enumerate(names)}
+    return CompareSummary(ctrl, ranks, 0)
+
+
+def test_every_row_has_its_own_colour_and_marker():
+    styles = [figure_style(n) for n in [*MODES, PASSIVE_BEST]]
+    assert len({to_rgba(s.color) for s in styles}) == len(styles)
+    assert len({s.marker for s in styles}) == len(styles)
+    assert figure_style("clipped-optimal").color != figure_style("semiactive-comfort").color
+
+
+def test_compare_figures_show_the_seed_spread_and_fit_a_slide():
+    names = ["skyhook", "clipped-optimal", "semiactive-comfort", "ideal-semiactive", "passive-on", PASSIVE_BEST]
+    for build in (speed_figure, pareto_figure):
+        for seeds, spread in ((3, True), (1, False)):
+            fig = build(_summary(names, seeds))
+            w, h = fig.get_size_inches()
+            assert 1.6 < w / h < 1.9  # 16:9
+            assert fig.legends and not any(ax.get_legend() for ax in fig.axes)  # one legend, below
+            bars = [c for ax in fig.axes for c in ax.containers if isinstance(c, ErrorbarContainer)]
+            assert len(bars) == 2 * len(names)  # two panels
+            assert all(c.has_yerr == spread for c in bars), (build.__name__, seeds)
+            got = {c.get_label(): c.lines[0].get_marker() for c in bars}
+            assert len(set(got.values())) == len(names)
+    hollow = pareto_figure(_summary(names, 3)).axes[0].containers[names.index("ideal-semiactive")]
+    assert hollow.lines[0].get_markerfacecolor() == "none" and figure_style("ideal-semiactive").hollow

@@ -128,7 +128,7 @@ def test_continuous_skyhook_is_skyhook_with_the_flag():
     assert type(on_off) is type(continuous) is Skyhook
     assert not on_off.spec.voltage.continuous and continuous.spec.voltage.continuous
     e = MODES["skyhook-continuous"]
-    assert (e.label, dict(e.style)) == ("Skyhook (continuous)", dict(color="tab:brown", lw=1.0, ls="--"))
+    assert (e.label, dict(e.style)) == ("Skyhook (continuous)", dict(color="navy", lw=1.0, ls="--"))
 
 
 def test_laws_with_python_parts_offer_no_compiled_law():

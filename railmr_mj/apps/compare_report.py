@@ -7,7 +7,7 @@ dotted in every figure: they show what no realizable law can reach, never a resu
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -15,10 +15,11 @@ from controllers.registry import MODES
 from railmr_mj.analysis.comfort import sperling_band
 from railmr_mj.apps.compare_robustness import PERTURBATIONS
 from railmr_mj.apps.compare_spec import PASSIVE_BEST, TUNING_SEEDS, CompareSpec, Condition
-from railmr_mj.apps.compare_summary import CompareSummary, Ranking, is_bound, is_law, label
+from railmr_mj.apps.compare_summary import CompareSummary, Ranking, Stat, is_bound, is_law, label
 from railmr_mj.model.params import DEFAULT_VEHICLE
 
-__all__ = ["compare_markdown", "verdict", "overview_table", "write_figures"]
+__all__ = ["compare_markdown", "verdict", "overview_table", "write_figures", "speed_figure", "pareto_figure",
+           "infeasible_figure", "figure_style", "FigureStyle", "SLIDE", "ERROR_BARS"]
 
 
 def _name(controller: str) -> str:
@@ -151,7 +152,8 @@ def compare_markdown(spec: CompareSpec, summary: CompareSummary, best_passive: M
     if summary.perturbed:
         txt += ["\n## Robustness\n", _robustness_table(summary.perturbed)]
     if figures:
-        txt += ["\n## Figures\n"] + [f"![{f}]({f})\n" for f in figures]
+        txt += ["\n## Figures\n", f"Each row has its own colour and marker; {ERROR_BARS}.\n"] + [
+            f"![{f}]({f})\n" for f in figures]
     return "\n".join(txt)
 
 
@@ -167,33 +169,108 @@ def _robustness_table(degradation: Mapping[str, Mapping[str, float]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _style(controller: str) -> dict:
+# Figures: one size, a 16:9 slide (inches at 110 dpi: 1320 × 742 px), legends below the panels.
+SLIDE = (12.0, 6.75)
+DPI = 110
+_SPARE_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*", "h", "p", "<", ">", "d", "H", "8")
+_PASSIVE_BEST_STYLE = dict(color="black", lw=1.2, ls="--")
+_PASSIVE_BEST_MARKER = "x"
+ERROR_BARS = ("error bars: ±1 standard deviation over seeds (sample, ddof = 1); in the Pareto "
+              "plot pooled over the operating points")
+
+
+class FigureStyle(NamedTuple):
+    """How one row is drawn in every figure of ``railmr compare``: its registered colour, line
+    and marker; ``hollow`` for a bound (never a result)."""
+
+    color: str
+    marker: str
+    ls: str
+    lw: float
+    hollow: bool
+
+
+def _marker(controller: str) -> str:
+    """The row's registered marker; for a mode registered without one, a marker that no other
+    registered mode uses (the same one in every figure: the registration order decides)."""
     if controller == PASSIVE_BEST:
-        return dict(color="black", lw=1.2, ls="--")
-    return dict(MODES[controller].style)
+        return _PASSIVE_BEST_MARKER
+    if MODES[controller].marker:
+        return MODES[controller].marker
+    used = {e.marker for e in MODES.values()} | {_PASSIVE_BEST_MARKER}
+    free = [m for m in _SPARE_MARKERS if m not in used] or list(_SPARE_MARKERS)
+    unmarked = [n for n, e in MODES.items() if not e.marker]
+    return free[unmarked.index(controller) % len(free)]
+
+
+def figure_style(controller: str) -> FigureStyle:
+    """The :class:`FigureStyle` of a row (a registered mode or ``passive-best``)."""
+    style = _PASSIVE_BEST_STYLE if controller == PASSIVE_BEST else MODES[controller].style
+    return FigureStyle(str(style.get("color", "k")), _marker(controller), str(style.get("ls", "-")),
+                       float(style.get("lw", 1.0)), is_bound(controller))
+
+
+def _point_kw(controller: str) -> dict:
+    """``errorbar`` keywords of a row's markers (hollow for a bound)."""
+    st = figure_style(controller)
+    return dict(color=st.color, marker=st.marker, ms=7, mec=st.color, mew=1.3,
+                mfc="none" if st.hollow else st.color, capsize=3, elinewidth=0.9, label=_name(controller))
+
+
+def _pooled_std(stats: Sequence[Stat]) -> float:
+    """Standard deviation over seeds pooled over operating points, √(Σ(nᵢ−1)sᵢ² / Σ(nᵢ−1));
+    NaN with one seed (no spread to show)."""
+    dof = sum(s.n - 1 for s in stats if s.n > 1)
+    if dof == 0:
+        return float("nan")
+    return float(np.sqrt(sum((s.n - 1) * s.std ** 2 for s in stats if s.n > 1) / dof))
+
+
+def _spread(values: Sequence[float]) -> Sequence[float] | None:
+    """Error-bar half-lengths, or None when there is no spread (one seed): no bars drawn."""
+    return None if not np.all(np.isfinite(values)) else values
+
+
+def _legend_below(fig, ax) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(5, max(1, len(labels))), fontsize=8,
+               frameon=False)
+
+
+def _new_figure(nrows: int, ncols: int):
+    # Imported here: matplotlib costs start-up that the other commands need not pay. A bare
+    # Figure (no pyplot): no global state, nothing to close, the Agg canvas writes the PNG.
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=SLIDE, layout="constrained")
+    return fig, fig.subplots(nrows, ncols, squeeze=False)
 
 
 def write_figures(summary: CompareSummary, out: Path) -> list[str]:
     """Comfort against speed, Pareto plots and the infeasible share; returns relative paths."""
-    # Imported here: matplotlib costs start-up that the other commands need not pay.
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    paths = [_speed_figure(plt, summary, out), _pareto_figure(plt, summary, out),
-             _infeasible_figure(plt, summary, out)]
-    return [p for p in paths if p]
+    paths = []
+    for stem, fig in (("comfort_vs_speed", speed_figure(summary)), ("pareto", pareto_figure(summary)),
+                      ("infeasible", infeasible_figure(summary))):
+        if fig is not None:
+            path = f"figures/{stem}.png"
+            fig.savefig(out / path, dpi=DPI)
+            paths.append(path)
+    return paths
 
 
-def _speed_figure(plt, summary: CompareSummary, out: Path) -> str | None:
-    tracks = list(dict.fromkeys((r.condition.track, r.condition.level) for r in summary.rankings))
+def speed_figure(summary: CompareSummary):
+    """Car-body Wb RMS and Sperling Wz against speed, one column per track and level (one row
+    of two panels for a single track): mean over seeds, ±1 standard deviation as error bars.
+    None when no operating point names its speed."""
     if not any(r.condition.speed_kmh is not None for r in summary.rankings):
         return None
-    fig, axes = plt.subplots(2, len(tracks), figsize=(5 * len(tracks), 7), squeeze=False,
-                             constrained_layout=True)
-    for j, (trk, lvl) in enumerate(tracks):
+    tracks = list(dict.fromkeys((r.condition.track, r.condition.level) for r in summary.rankings))
+    fig, axes = _new_figure(1, 2) if len(tracks) == 1 else _new_figure(2, len(tracks))
+    panels = [(axes[0, 0], axes[0, 1])] if len(tracks) == 1 else [(axes[0, j], axes[1, j])
+                                                                  for j in range(len(tracks))]
+    n_seeds = max((row.wb.n for r in summary.rankings for row in r.rows), default=1)
+    for (trk, lvl), (top, bottom) in zip(tracks, panels):
         here = sorted((r for r in summary.rankings if (r.condition.track, r.condition.level) == (trk, lvl)),
                       key=lambda r: r.condition.speed_kmh or 0)
         for name in summary.controllers:
@@ -201,49 +278,70 @@ def _speed_figure(plt, summary: CompareSummary, out: Path) -> str | None:
             if not pts:
                 continue
             v = [p[0] for p in pts]
-            axes[0, j].plot(v, [1e3 * p[1].wb.mean for p in pts], marker="o", ms=3, label=_name(name), **_style(name))
-            axes[1, j].plot(v, [p[1].wz.mean for p in pts], marker="o", ms=3, label=_name(name), **_style(name))
-        axes[0, j].set(title=f"{trk} (level {here[0].condition.level_label()})", ylabel="car-body Wb RMS (10⁻³ m/s²)")
-        axes[1, j].set(xlabel="speed (km/h)", ylabel="car-body Sperling Wz")
-    for ax in axes.ravel():
-        ax.grid(alpha=0.3)
-    axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    path = "figures/comfort_vs_speed.png"
-    fig.savefig(out / path, dpi=110)
-    plt.close(fig)
-    return path
+            st = figure_style(name)
+            kw = dict(_point_kw(name), ls=st.ls, lw=st.lw, ms=5)
+            top.errorbar(v, [1e3 * row.wb.mean for _, row in pts],
+                         yerr=[1e3 * row.wb.std for _, row in pts] if n_seeds > 1 else None, **kw)
+            bottom.errorbar(v, [row.wz.mean for _, row in pts],
+                            yerr=[row.wz.std for _, row in pts] if n_seeds > 1 else None, **kw)
+        level = here[0].condition.level_label()
+        top.set(title=f"{trk} (level {level}): car-body Wb RMS", ylabel="car-body Wb RMS (10⁻³ m/s²)")
+        bottom.set(title=f"{trk} (level {level}): Sperling Wz", ylabel="car-body Sperling Wz")
+        for ax in (top, bottom):
+            ax.set(xlabel="speed (km/h)")
+            ax.grid(alpha=0.3)
+    fig.suptitle("Ride comfort against speed: mean over " + (
+        f"{n_seeds} seeds; error bars ±1 standard deviation over seeds" if n_seeds > 1 else "one seed"))
+    _legend_below(fig, panels[0][0])
+    return fig
 
 
-def _pareto_figure(plt, summary: CompareSummary, out: Path) -> str:
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+def pareto_figure(summary: CompareSummary):
+    """Car-body Wb RMS against suspension travel and against damper force, one point per row
+    (mean over every run); error bars: ±1 standard deviation over seeds, pooled over the
+    operating points (:func:`_pooled_std`)."""
+    fig, axes = _new_figure(1, 2)
+    travel_ax, force_ax = axes[0]
+    stats = {name: [row for r in summary.rankings for row in r.rows if row.controller == name]
+             for name in summary.controllers}
+    several = any(row.wb.n > 1 for rows in stats.values() for row in rows)
     for name, s in summary.controllers.items():
+        rows = stats[name]
         wb = 1e3 * s.comfort["car"]["wb_rms"]
-        style = _style(name)
-        kw = dict(s=40, color=style.get("color", "k"), label=_name(name),
-                  facecolors="none" if is_bound(name) else style.get("color", "k"))
-        axes[0].scatter(1e3 * s.travel_rms, wb, **kw)
-        axes[1].scatter(s.force_rms, wb, **kw)
-    axes[0].set(xlabel="secondary suspension travel RMS (mm)", ylabel="car-body Wb RMS (10⁻³ m/s²)",
-                title="comfort against travel (mean over all runs)")
-    axes[1].set(xlabel="damper force RMS (N)", title="comfort against damper force")
-    for ax in axes:
+        wb_err = 1e3 * _pooled_std([row.wb for row in rows])
+        kw = dict(_point_kw(name), ls="none")
+        travel_ax.errorbar(1e3 * s.travel_rms, wb, xerr=_spread([1e3 * _pooled_std([r.travel for r in rows])]),
+                           yerr=_spread([wb_err]), **kw)
+        force_ax.errorbar(s.force_rms, wb, xerr=_spread([_pooled_std([r.force for r in rows])]),
+                          yerr=_spread([wb_err]), **kw)
+    travel_ax.set(xlabel="secondary suspension travel RMS (mm)", ylabel="car-body Wb RMS (10⁻³ m/s²)",
+                  title="comfort against travel")
+    force_ax.set(xlabel="damper force RMS (N)", ylabel="car-body Wb RMS (10⁻³ m/s²)",
+                 title="comfort against damper force")
+    for ax in axes[0]:
         ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    path = "figures/pareto.png"
-    fig.savefig(out / path, dpi=110)
-    plt.close(fig)
-    return path
+    fig.suptitle("Comfort, travel and force: mean over every run; hollow markers: a bound, not a result"
+                 + ("\nerror bars: ±1 standard deviation over seeds, pooled over the operating points"
+                    if several else ""))
+    _legend_below(fig, travel_ax)
+    return fig
 
 
-def _infeasible_figure(plt, summary: CompareSummary, out: Path) -> str:
+def infeasible_figure(summary: CompareSummary):
+    """Share of time each row's desired force is infeasible (mean over every run), one bar per
+    row with a desired force; None when no row has one."""
     names = [n for n, s in summary.controllers.items() if np.isfinite(s.infeasible)]
-    fig, ax = plt.subplots(figsize=(8, 0.4 * len(names) + 1.5), constrained_layout=True)
-    ax.barh([_name(n) for n in names], [100 * summary.controllers[n].infeasible for n in names],
-            color=[_style(n).get("color", "k") for n in names])
+    if not names:
+        return None
+    fig, axes = _new_figure(1, 1)
+    ax = axes[0, 0]
+    for i, n in enumerate(names):
+        st = figure_style(n)
+        ax.barh(i, 100 * summary.controllers[n].infeasible, color="none" if st.hollow else st.color,
+                edgecolor=st.color, hatch="//" if st.hollow else None, lw=1.2)
+    ax.set_yticks(range(len(names)), [_name(n) for n in names])
+    ax.invert_yaxis()
     ax.set(xlabel="share of time the desired force is infeasible (f_d·δ̇ > 0), %",
-           title="what the semiactive constraint takes away")
+           title="What the semiactive constraint takes away (mean over every run; hatched: a bound)")
     ax.grid(alpha=0.3, axis="x")
-    path = "figures/infeasible.png"
-    fig.savefig(out / path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
