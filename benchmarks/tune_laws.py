@@ -43,7 +43,7 @@ def _run(job: tuple[str, str, float, int, float]) -> float:
         params = params.replace("semiactive_laws", c_pitch=g.c_pitch * scale, c_roll=g.c_roll * scale)
     spec = RunSpec(mode=law, seed=seed, duration=duration, engine="analytic")
     res = simulate(spec.scenario(params), engine="analytic")
-    return res.metrics(spec.t_start)["comfort.car.wb_rms"]
+    return res.metrics(spec.t_start)["comfort_car_wb_rms"]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,6 +14,13 @@ without importing ``analysis/``. It imports no part of railmr: the built-in metr
 plug-in table, :data:`BUILTIN_PROVIDERS`, loaded by name on the first evaluation (as a package's
 entry points would be), so a Result made by any import path reports every built-in metric, in
 the order ``railmr_mj.analysis`` registers them.
+
+**One spelling per metric.** A metric's name uses ``_`` as its only separator
+(``comfort_car_wb_rms``): the same string is its results-table column, a pandas attribute and a
+MATLAB field name (``scipy.io.savemat`` refuses dots). Names with dots, the spelling before
+(``comfort.car.wb_rms``), are still accepted wherever a name is looked up (:data:`METRICS`,
+``Result.metrics()``; :func:`canonical`), as are the RMS set's column names (``rms_vertical``
+for ``vertical``).
 """
 
 from __future__ import annotations
@@ -23,7 +30,9 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 __all__ = ["Metric", "METRICS", "FAMILIES", "BUILTIN_PROVIDERS", "register_metric",
-           "register_metric_family", "evaluate", "metric_units", "rms_group"]
+           "register_metric_family", "evaluate", "metric_units", "rms_group", "canonical", "MetricValues"]
+
+SEPARATOR = "_"  # the one separator of metric names: they are table columns and MATLAB fields
 
 BUILTIN_PROVIDERS = ("railmr_mj.analysis",)
 """Modules whose import registers the built-in metrics (``railmr_mj/analysis/__init__.py``)."""
@@ -50,7 +59,50 @@ class Metric:
     family: str = ""
 
 
-METRICS: dict[str, Metric] = {}
+def _spelled(name: str) -> str:
+    return name.replace(".", SEPARATOR)
+
+
+def canonical(name: str) -> str:
+    """The registered name of a metric spelled any accepted way: dots for ``_``
+    (``comfort.car.wb_rms`` → ``comfort_car_wb_rms``) or a metric's table column
+    (``rms_vertical`` → ``vertical``); an unknown name comes back with ``_`` for its dots."""
+    name = _spelled(name)
+    if dict.__contains__(METRICS, name):
+        return name
+    return next((m.name for m in dict.values(METRICS) if m.column == name), name)
+
+
+class _Tolerant(dict):
+    """A dict keyed by metric names that also answers to their other spellings (:func:`canonical`)."""
+
+    def __missing__(self, key):
+        alt = canonical(key) if isinstance(key, str) else key
+        if alt != key and dict.__contains__(self, alt):
+            return dict.__getitem__(self, alt)
+        raise KeyError(key)
+
+    def __contains__(self, key) -> bool:
+        return dict.__contains__(self, key) or (isinstance(key, str) and dict.__contains__(self, canonical(key)))
+
+    def get(self, key, default=None):
+        return self[key] if key in self else default
+
+
+class MetricValues(_Tolerant):
+    """``{metric name: value}`` of :func:`evaluate` (``Result.metrics()``), a plain dict to JSON.
+    Built from any mapping, its keys take the registered spelling (a ``summary.json`` written
+    with dotted names reads as one written today)."""
+
+    def __init__(self, values: Mapping[str, Any] = ()) -> None:
+        super().__init__({canonical(k) if isinstance(k, str) else k: v for k, v in dict(values).items()})
+
+
+class _Registry(_Tolerant):
+    """:data:`METRICS`: ``{name: Metric}``, looked up by any accepted spelling."""
+
+
+METRICS: dict[str, Metric] = _Registry()
 FAMILIES: dict[str, FamilyFunction] = {}
 
 
@@ -63,6 +115,8 @@ def _add(metric: Metric) -> None:
 def register_metric(name: str, unit: str, description: str, column: str | None = None,
                     group: str = ""):
     """Decorator: register ``func(result, t_start) -> float`` as metric ``name``."""
+    name = _spelled(name)
+
     def wrap(func: MetricFunction) -> MetricFunction:
         _add(Metric(name, unit, description, func, column or name, group))
         return func
@@ -76,11 +130,20 @@ def register_metric_family(family: str, members: Sequence[tuple[str, str, str, s
     def wrap(func: FamilyFunction) -> FamilyFunction:
         if family in FAMILIES:
             raise ValueError(f"metric family {family!r} is registered already")
-        FAMILIES[family] = func
+        spelled = _spelled_family(func)
+        FAMILIES[family] = spelled
         for name, unit, description, column in members:
-            _add(Metric(name, unit, description, _member(func, name), column, group, family))
+            _add(Metric(_spelled(name), unit, description, _member(spelled, _spelled(name)), column,
+                        group, family))
         return func
     return wrap
+
+
+def _spelled_family(func: FamilyFunction) -> FamilyFunction:
+    """``func`` with its keys in the one spelling (a family may still return dotted names)."""
+    def spelled(result, t_start: float) -> dict[str, float]:
+        return {_spelled(k): v for k, v in func(result, t_start).items()}
+    return spelled
 
 
 def _member(func: FamilyFunction, name: str) -> MetricFunction:
@@ -96,13 +159,14 @@ def load_builtins() -> None:
 
 
 def evaluate(result, t_start: float = 0.0, group: str | None = None) -> dict[str, float]:
-    """Every registered metric (or those of ``group``) of ``result`` from ``t_start`` (s)."""
+    """Every registered metric (or those of ``group``) of ``result`` from ``t_start`` (s), as
+    :class:`MetricValues` (keys the registered names; other spellings looked up too)."""
     load_builtins()
     chosen = [m for m in METRICS.values() if group is None or m.group == group]
     shared = {f: FAMILIES[f](result, t_start) for f in dict.fromkeys(m.family for m in chosen)
               if f}
-    return {m.name: float(shared[m.family][m.name] if m.family else m.func(result, t_start))
-            for m in chosen}
+    return MetricValues({m.name: float(shared[m.family][m.name] if m.family else m.func(result, t_start))
+                         for m in chosen})
 
 
 def rms_group(values: Mapping[str, float]) -> dict[str, float]:
@@ -112,6 +176,6 @@ def rms_group(values: Mapping[str, float]) -> dict[str, float]:
 
 
 def metric_units() -> dict[str, str]:
-    """{name: unit} of every registered metric (SI)."""
+    """{name: unit} of every registered metric (SI), as :class:`MetricValues`."""
     load_builtins()
-    return {m.name: m.unit for m in METRICS.values()}
+    return MetricValues({m.name: m.unit for m in METRICS.values()})

@@ -165,14 +165,14 @@ def test_undefined_indices_are_json_null(tmp_path, capsys):
     assert main(["run", "--level", "paper", "--duration", "3", "--settle", "0.5", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["comfort"]["car"]["cc_z_max"] is None and rep["comfort"]["car"]["mtvv"] > 0
-    assert rep["metrics"]["comfort.car.cc_z_max"] is None
+    assert rep["metrics"]["comfort_car_cc_z_max"] is None  # one separator: the table column's
 
 
 def test_run_prints_the_comfort_table_with_the_sperling_band(capsys):
     assert main(["run", "--level", "paper", "--duration", "6", "--settle", "1"]) == 0
     out = capsys.readouterr().out
     assert "ride comfort" in out and "sperling_wz" in out and "Sperling Wz: car" in out
-    assert "comfort.car.wb_rms" not in out  # the indices are in the table, not the metric list
+    assert "comfort_car_wb_rms" not in out  # the indices are in the table, not the metric list
 
 
 def test_comfort_family_is_computed_once_per_evaluation(monkeypatch):
@@ -182,7 +182,10 @@ def test_comfort_family_is_computed_once_per_evaluation(monkeypatch):
     monkeypatch.setitem(FAMILIES, "comfort", lambda r, t: calls.append(t) or original(r, t))
     values = evaluate(res, 0.5)
     assert calls == [0.5]
-    assert values["comfort.fr.wb_rms"] > 0
+    assert values["comfort_fr_wb_rms"] > 0
+    assert values["comfort.fr.wb_rms"] == values["comfort_fr_wb_rms"]  # the old spelling is looked up
+    assert values["rms_vertical"] == values["vertical"]  # so is the RMS set's column name
+    assert not [k for k in values if "." in k]
 
 
 def test_sperling_bands():

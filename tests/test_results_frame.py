@@ -71,7 +71,7 @@ def test_load_results_of_a_sweep_is_typed_with_units(swept):
     units = df.attrs["units"]
     assert units["comfort_car_wb_rms"] == "m/s²" and units["speed_kmh"] == "km/h"
     assert units["rms_damper_force"] == "N" and units["duration"] == "s"
-    assert df.attrs["metrics"]["comfort_car_wb_rms"] == "comfort.car.wb_rms"
+    assert df.attrs["metrics"]["comfort_car_wb_rms"] == "comfort_car_wb_rms"  # name = column
     assert sorted(df["mode"].unique()) == ["passive", "skyhook"]
     # The numbers are the runs' own summary.json values, bit for bit.
     for _, row in df.iterrows():
@@ -189,7 +189,7 @@ def test_run_exports_its_row_and_its_time_series(run_out):
     for name in npz.files:
         np.testing.assert_array_equal(series[name].reshape(npz[name].shape), npz[name], err_msg=name)
     results = mat["results"][0, 0]
-    assert results["comfort_car_wb_rms"][0, 0] == summary["metrics"]["comfort.car.wb_rms"]
+    assert results["comfort_car_wb_rms"][0, 0] == summary["metrics"]["comfort_car_wb_rms"]
     assert str(mat["units"][0, 0]["comfort_car_wb_rms"][0]) == "m/s²"
 
 

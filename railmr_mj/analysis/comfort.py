@@ -2,9 +2,8 @@
 
 One job: from a vertical acceleration (m/s²) sampled every dt, the eight indices of
 :data:`INDICES`, at the car-body centre and the four passenger points (:data:`LOCATIONS`), and
-their registration as metrics (``comfort.<location>.<index>``, column
-``comfort_<location>_<index>``, group ``comfort``), so that every run, sweep table and report
-carries them.
+their registration as metrics (``comfort_<location>_<index>``, also the table column; group
+``comfort``), so that every run, sweep table and report carries them.
 
 Choices (docs/model.md §8):
 
@@ -187,7 +186,9 @@ def comfort_of(result, t_start: float = 0.0) -> dict[str, ComfortIndices]:
 
 
 def metric_name(location: str, index: str) -> str:
-    return f"comfort.{location}.{index}"
+    """``comfort_<location>_<index>``: the metric's name, also its table column (one separator,
+    ``_``: :mod:`railmr_mj.metric_registry`; ``comfort.car.wb_rms`` is still looked up)."""
+    return f"comfort_{location}_{index}"
 
 
 @register_metric_family(

@@ -5,7 +5,9 @@ the numbers the reproduction reports. Nothing here simulates.
 
 **The metric registry** (:mod:`railmr_mj.metric_registry`, re-exported here): this
 module registers the RMS set and imports :mod:`railmr_mj.analysis.comfort`, which registers the
-ride-comfort indices, so that importing it gives every built-in metric.
+ride-comfort indices, so that importing it gives every built-in metric. Metric names use ``_``
+as their one separator (``comfort_car_wb_rms``, the table column too); dotted names are still
+looked up (:func:`canonical`).
 
 Sign convention (that of ``Result``): ``force`` is the damper force on the car body, positive
 up, and ``deflection_rate`` is δ̇ of the secondary vertical deflection δ = (car side) − (truck
@@ -24,6 +26,8 @@ from railmr_mj.metric_registry import (
     METRICS,
     Metric,
     MetricFunction,
+    MetricValues,
+    canonical,
     evaluate,
     metric_units,
     register_metric,
@@ -35,6 +39,8 @@ __all__ = [
     "comfort",
     "Metric",
     "METRICS",
+    "MetricValues",
+    "canonical",
     "register_metric",
     "evaluate",
     "metric_units",

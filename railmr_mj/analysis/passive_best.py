@@ -25,7 +25,7 @@ __all__ = ["PassiveBest", "best_viscous_damper", "C_LOW", "C_HIGH"]
 
 C_LOW, C_HIGH = 1.0e4, 1.0e6  # N·s/m: from a tenth to ten times the paper's 80 kN·s/m
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-CRITERION = "comfort.car.wb_rms"
+CRITERION = "comfort_car_wb_rms"
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from railmr_mj.analysis.metrics import METRICS
+from railmr_mj.analysis.metrics import METRICS, MetricValues
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.sweep_spec import Case, SweepSpec
 from railmr_mj.jsonable import dumps
@@ -71,7 +71,8 @@ def table_row(case: Case, run_dir: Path, out: Path, mode: str | None = None) -> 
     row.update(case.run_parameters())
     if mode is not None:
         row["mode"] = mode
-    values = (summary or {}).get("metrics") or (summary or {}).get("rms", {})
+    # MetricValues: a summary.json of an older folder (dotted metric names) fills the same columns.
+    values = MetricValues((summary or {}).get("metrics") or (summary or {}).get("rms", {}))
     for m in METRICS.values():
         row[m.column] = values.get(m.name)
     src = summary or error or {}
