@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 reproduce: $(STAMP)
+	@echo "railmr reproduce: about 60 s on 2 cores (measured), plus about 60 s compiling the kernels on the first run after install"
 	$(VENV)/bin/railmr reproduce --out out/reproduction
 
 # Test tiers (markers registered in pyproject.toml). `test` runs every test, the README's and

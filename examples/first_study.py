@@ -60,7 +60,7 @@ LEVELS = {"paper×3": "first-study-paper3", "1": "first-study-1"}
 # %%
 runs = {}
 for level, folder in LEVELS.items():
-    runs[level] = rm.compare("skyhook", folder, speeds=[SPEED_KMH], tracks=[TRACK], levels=[level],
+    runs[level] = rm.compare("skyhook", folder, speed_kmh=[SPEED_KMH], tracks=[TRACK], levels=[level],
                              seeds=SEEDS, duration=DURATION, engine="analytic", workers=WORKERS,
                              progress=True)
 df = pd.concat(runs.values(), ignore_index=True)

@@ -30,6 +30,7 @@ _API = {
     "Scenario": "railmr_mj.sim.scenario",
     "Result": "railmr_mj.sim.scenario",
     "SimulationDiverged": "railmr_mj.sim.scenario",
+    "SettleWarning": "railmr_mj.sim.bounds",
     "METRICS": "railmr_mj.analysis.metrics",
     "register_metric": "railmr_mj.analysis.metrics",
     "metric_units": "railmr_mj.analysis.metrics",
@@ -54,7 +55,8 @@ def simulate(run, engine: str | None = None, progress: bool = False):
     """Simulate a :class:`RunSpec` (on its engine) or a ``Scenario`` (on ``engine``, default
     analytic) and return the ``Result``; a RunSpec's Result carries it resolved
     (``Result.spec``: the level's factor, the device and every default filled; ``RunSpec.track_level()``
-    labels the level in both forms)."""
+    labels the level in both forms). A RunSpec shorter than twice its settle time warns with
+    :class:`SettleWarning` (its metrics start at half the run), as ``railmr run`` does."""
     numba_cache.configure()  # before the kernels' modules are imported (numba_cache docstring)
     runspec = importlib.import_module("railmr_mj.sim.runspec")
     sim = importlib.import_module("railmr_mj.sim.simulate")
@@ -65,6 +67,7 @@ def simulate(run, engine: str | None = None, progress: bool = False):
         result.spec = run.resolved(params)
         if engine is not None:
             result.spec = dataclasses.replace(result.spec, engine=engine)
+        importlib.import_module("railmr_mj.sim.bounds").warn_settle(run.duration, run.settle)
         return result
     return sim.simulate(run, engine=engine or defaults.ENGINE, progress=progress)
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import runpy
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,18 @@ def test_runspec_replays_bit_for_bit(capsys):
     assert again == rm.RunSpec(**{**spec.to_dict(), "level": None})  # periodic: no level
     assert cli.main(spec.command()[1:] + ["--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rms"] == res.rms(spec.t_start)
+
+
+def test_a_run_shorter_than_twice_its_settle_time_warns_and_metrics_have_one_spelling():
+    with pytest.warns(rm.SettleWarning, match="^duration 1 s is shorter than twice settle 1 s: the metrics "
+                                              "start at t = 0.5 s"):
+        res = rm.simulate(rm.RunSpec(track="periodic", duration=1.0))
+    metrics = res.metrics(t_start=0.5)
+    assert "comfort_car_wb_rms" in metrics and not [k for k in metrics if "." in k]  # the tables' names
+    assert metrics["comfort.car.wb_rms"] == metrics["comfort_car_wb_rms"]  # the old spelling still reads
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rm.SettleWarning)
+        rm.simulate(rm.RunSpec(track="periodic", duration=1.0, settle=0.5))  # long enough: silent
 
 
 def test_runspec_rejects_bad_input():

@@ -7,8 +7,10 @@ import subprocess
 import numpy as np
 import pytest
 
+from railmr_mj.apps.cli import main
 from railmr_mj.model.analytic import build_matrices
 from railmr_mj.model.params import default_params
+from railmr_mj.sim.bounds import settle_warning
 
 pytestmark = pytest.mark.slow  # each test runs railmr in a process of its own
 
@@ -56,7 +58,8 @@ def test_run_json_and_out_files(railmr, tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["run", "--mode", "skyhook-ish"], "unknown --mode 'skyhook-ish'; valid: passive"),
     (["run", "--track", "fra9"], "valid: fra1"),
-    (["run", "--speed", "-5"], "--speed must be > 0"),
+    (["run", "--speed-kmh", "-5"], "--speed-kmh must be > 0"),
+    (["run", "--speed", "-5"], "--speed-kmh must be > 0"),  # the old spelling still parses
     (["run", "--track", "/nonexistent/profile.csv"], "not found"),
     (["run", "--mode", "passive,passive"], "distinct comma-separated modes"),
     (["run", "--mode", "passive,skyhook-ish"], "unknown --mode 'skyhook-ish'"),
@@ -161,6 +164,15 @@ def test_run_shorter_than_twice_the_settle_time_warns_in_one_line(railmr):
                                                "twice --settle 1 s: the metrics start at t = 0.25 s")
     proc = railmr("run", "--duration", "0.5", "--settle", "0.25", "--json")
     assert proc.returncode == 0 and proc.stderr == ""
+
+
+def test_sweep_shorter_than_twice_the_settle_time_warns_like_run(tmp_path, capsys):
+    # The same function words run's, sweep's and compare's warning (run_args.warn_short_run).
+    assert main(["sweep", "--speed-kmh", "160", "--seeds", "1", "--duration", "0.5", "--workers", "1",
+                 "--no-progress", "--json", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["railmr: warning: " + settle_warning(0.5, 1.0)]
+    assert json.loads((tmp_path / "sweep.json").read_text())["spec"]["speeds"] == [160.0]
 
 
 @pytest.mark.parametrize("config", ["passive", "mr"])

@@ -14,9 +14,10 @@ from railmr_mj.apps.compare_report import figure_style, pareto_figure, speed_fig
 from railmr_mj.apps.compare_spec import PASSIVE_BEST, CompareSpec, Condition
 from railmr_mj.apps.compare_summary import CompareSummary, ControllerSummary, Ranking, RankRow, Stat
 from railmr_mj.apps.sweep_spec import SweepError
+from railmr_mj.sim.bounds import settle_warning
 from railmr_mj.vocabulary import TABLE3_KEYS
 
-ARGS = ["compare", "--controllers", "skyhook,ideal-semiactive", "--speeds", "200",
+ARGS = ["compare", "--controllers", "skyhook,ideal-semiactive", "--speed-kmh", "200",
         "--tracks", "fra6", "--levels", "paper", "--seeds", "1,2", "--duration", "4", "--workers", "1",
         "--no-progress"]  # --levels paper: the level these tests were written at (the old default)
 
@@ -66,11 +67,13 @@ def test_a_rerun_completes_by_skipping(compared, capsys):
 
 
 @pytest.mark.slow
-def test_tuning_seeds_in_the_evaluation_are_flagged(tmp_path):
-    args = ["compare", "--controllers", "skyhook", "--seeds", "101", "--duration", "3", "--levels", "paper",
+def test_tuning_seeds_in_the_evaluation_are_flagged(tmp_path, capsys):
+    args = ["compare", "--controllers", "skyhook", "--seeds", "101", "--duration", "1.5", "--levels", "paper",
             "--workers", "1", "--no-progress", "--out", str(tmp_path)]
     assert main(args) == 0
     assert "these seeds overlap the evaluated ones: [101]" in (tmp_path / "compare.md").read_text()
+    # 1.5 s < twice the 1 s settle time: the one-line warning of railmr run (run_args.warn_short_run).
+    assert capsys.readouterr().err.splitlines() == ["railmr: warning: " + settle_warning(1.5, 1.0)]
 
 
 def test_bad_controller_is_a_one_line_error(capsys):
@@ -102,6 +105,7 @@ def test_rerun_writes_one_comparison_recording_per_operating_point(tmp_path):
     pytest.importorskip("rerun")
     from rerun.chunk import RrdReader
 
+    # --speeds: the old spelling of --speed-kmh, still accepted
     args = ["compare", "--controllers", "skyhook", "--speeds", "150,250", "--seeds", "1", "--levels", "paper",
             "--duration", "3", "--workers", "1", "--no-progress", "--out", str(tmp_path / "c"),
             "--rerun", str(tmp_path / "rr")]

@@ -117,8 +117,8 @@ def test_tutorial_python_api_snippet_runs(capsys):
                  if "import railmr_mj" in b)
     namespace: dict = {}
     exec(compile(block, "tutorial.md", "exec"), namespace)
-    assert 0 < namespace["res"].metrics(t_start=namespace["spec"].t_start)["comfort.car.wb_rms"] < 1
-    assert "--speed 240.0" in " ".join(namespace["spec"].command())
+    assert 0 < namespace["res"].metrics(t_start=namespace["spec"].t_start)["comfort_car_wb_rms"] < 1
+    assert "--speed-kmh 240.0" in " ".join(namespace["spec"].command())
 
 
 _LINK = re.compile(r"\]\(([^)#\s]+)(#[^)\s]*)?\)")
@@ -177,8 +177,8 @@ def test_cli_reference_documents_every_command_and_flag():
         assert f"\n## railmr {name}\n" in page, name
         section = page.split(f"\n## railmr {name}\n")[1].split("\n## railmr ")[0]
         for action in sub._actions:
-            if isinstance(action, argparse._HelpAction):
-                continue
+            if isinstance(action, argparse._HelpAction) or action.help == argparse.SUPPRESS:
+                continue  # SUPPRESS: a hidden old spelling (--speed for --speed-kmh)
             label = action.option_strings[0] if action.option_strings else action.metavar or action.dest
             assert re.search(rf"^- `{re.escape(label)}[ ,`]", section, flags=re.M), f"{name} {label}"
     flags = ref.cli_flags(parser)

@@ -89,3 +89,16 @@ def test_every_registered_metric_appears_in_table3(monkeypatch):
     table = md.split("## Every registered metric")[1]
     assert "| toy_metric (furlong) | 1.5 |" in table
     assert jsonable(t3)["metrics"]["passive"]["toy_metric"] == 1.5
+
+
+def test_table3_md_names_the_vehicle():
+    """``railmr reproduce --vehicle X``: the report says which vehicle its numbers are of."""
+    rows = row_keys()
+    t3 = Table3(rms={r: RMS for r in rows}, paper=PAPER_RMS, spread={r: RMS for r in rows})
+    cal = Calibration("fra6", 0.04, 0.038, 6.9e-3, "method", (0.17, 0.18))
+    paper = report.table3_markdown(t3, cal, "analytic", Settings((1,), 3.0, 2.0, (1.0,), 3.0))
+    other = report.table3_markdown(t3, cal, "analytic", Settings((1,), 3.0, 2.0, (1.0,), 3.0,
+                                                                 vehicle="manchester"))
+    assert paper.splitlines()[0] == "# Table 3 — car-body RMS acceleration, random input"
+    assert "Vehicle **paper**" in paper
+    assert other.splitlines()[0].endswith(", vehicle manchester") and "Vehicle **manchester**" in other

@@ -64,9 +64,14 @@ def test_grid_is_the_cartesian_product_with_stable_ids(tmp_path):
     assert len(SweepSpec(modes=["passive", "passive"], seeds=[1, 1]).cases()) == 1
     # The same keys from a TOML file give the same grid.
     toml = tmp_path / "sweep.toml"
-    toml.write_text('speeds = [100, 200]\ntracks = ["fra6", "periodic"]\nlevels = [0.5, 1]\n'
-                    'modes = ["passive", "passive-on", "semiactive"]\nseeds = [1, 2]\nduration = 2.0\n')
-    assert [c.run_id for c in SweepSpec.from_toml(toml).cases()] == ids
+    rest = ('tracks = ["fra6", "periodic"]\nlevels = [0.5, 1]\n'
+            'modes = ["passive", "passive-on", "semiactive"]\nseeds = [1, 2]\nduration = 2.0\n')
+    for key in ("speed_kmh", "speeds"):  # speeds: the old spelling, still read
+        toml.write_text(f"{key} = [100, 200]\n" + rest)
+        assert [c.run_id for c in SweepSpec.from_toml(toml).cases()] == ids
+    assert SweepSpec.from_flags(speed_kmh="100,200").speeds == (100.0, 200.0)
+    with pytest.raises(SweepError, match="'speed_kmh' or its old spelling 'speeds', not both"):
+        SweepSpec.from_flags(speed_kmh="100", speeds="200")
 
 
 def test_spec_errors_are_clear(tmp_path):
@@ -78,7 +83,7 @@ def test_spec_errors_are_clear(tmp_path):
         SweepSpec(modes=["active"])
     with pytest.raises(SweepError, match="unknown track"):
         SweepSpec(tracks=["fra9"])
-    with pytest.raises(SweepError, match="'speeds'.*> 0"):
+    with pytest.raises(SweepError, match="'speed_kmh'.*> 0"):
         SweepSpec.from_flags(speeds="-3")
     with pytest.raises(SweepError, match="empty"):
         SweepSpec(seeds=[])

@@ -132,7 +132,8 @@ def cli_flags(parser: argparse.ArgumentParser | None = None) -> list[Flag]:
     for command, (sp, _) in _subcommands(parser).items():
         fmt = sp._get_formatter()
         for a in sp._actions:
-            if isinstance(a, argparse._HelpAction):
+            # help=SUPPRESS: an old spelling kept working but hidden (run_args.add_old_spelling)
+            if isinstance(a, argparse._HelpAction) or a.help == argparse.SUPPRESS:
                 continue
             name = ", ".join(a.option_strings) if a.option_strings else (a.metavar or a.dest)
             key = a.option_strings[0] if a.option_strings else name

@@ -29,6 +29,7 @@ from railmr_mj.apps.run_args import (
     add_vehicle,
     run_modes,
     runspec_from_args,
+    warn_short_run,
 )
 from railmr_mj.jsonable import dumps
 from railmr_mj.manifest import manifest
@@ -232,9 +233,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         for r in runs:
             _print_run(r.spec, r.res, r.params, r.report, r.profile)
-    note = bounds.settle_warning(args.duration, args.settle)
-    if note:  # after the run: a failing run keeps its one-line error
-        print(f"railmr: warning: {note}", file=sys.stderr)
+    warn_short_run(args.duration, args.settle)  # after the run: a failing run keeps its one-line error
     if args.track == "periodic" and args.level is not None:
         print("railmr: warning: the periodic track has no level (its amplitude is the parameters' "
               "[periodic_track]): --level ignored", file=sys.stderr)
@@ -263,7 +262,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     result = reproduce(Path(args.out), engine=args.engine, quick=args.quick, params=_params(args),
-                       workers=args.workers, damper=args.damper)
+                       workers=args.workers, damper=args.damper, vehicle=args.vehicle)
     if args.json:
         print(json.dumps({k: result[k] for k in ("rms", "paper", "spread")}))
         return 0

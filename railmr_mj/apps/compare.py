@@ -21,7 +21,7 @@ from railmr_mj.apps.compare_robustness import PERTURBATIONS, degradation, robust
 from railmr_mj.apps.compare_spec import NOMINAL, PASSIVE_BEST, CompareSpec, case_record, compare_cases
 from railmr_mj.apps.compare_summary import CompareSummary, is_law, summarize
 from railmr_mj.apps.export import add_export, export_folder
-from railmr_mj.apps.run_args import add_damper, add_vehicle
+from railmr_mj.apps.run_args import add_damper, add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.sweep import run_cases
 from railmr_mj.jsonable import dumps
 from railmr_mj.model.track_level import SPELLINGS
@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", required=True, action="append", metavar="A,B,…",
                    help=f"any of {', '.join(MODES)}, {PASSIVE_BEST} (railmr run --help describes "
                    f"them); passive-on and {PASSIVE_BEST} are always added")
-    p.add_argument("--speeds", action="append", metavar="KMH[,KMH…]", help="km/h (default: the parameters' V)")
+    add_speeds(p)
     p.add_argument("--tracks", action="append", metavar="NAME[,NAME…]", help="default fra6")
     p.add_argument("--levels", action="append", metavar="X[,X…]",
                    help=f"{SPELLINGS} (default {defaults.LEVEL:g}, the spectrum's own amplitude; "
@@ -65,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def spec_from_args(args: argparse.Namespace) -> CompareSpec:
-    return CompareSpec.from_flags(args.controllers, robustness=args.robustness, speeds=args.speeds,
+    return CompareSpec.from_flags(args.controllers, robustness=args.robustness, speed_kmh=args.speed_kmh,
                                   tracks=args.tracks, levels=args.levels, seeds=args.seeds,
                                   duration=args.duration, engine=args.engine, params=args.params,
                                   damper=args.damper, length_unit=args.length_unit,
@@ -149,6 +149,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"railmr: compare interrupted; finished runs are kept in {args.out}/runs; run the "
               "same command again to resume", file=sys.stderr)
         return 130
+    warn_short_run(spec.grid.duration, spec.grid.settle)  # as railmr run does: after the runs
     for path in export_folder(args.out, args.export or []):
         if not quiet:
             print(f"exported: {path}")

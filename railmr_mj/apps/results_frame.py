@@ -3,10 +3,10 @@
 One job: read ``<folder>/results.parquet`` (or ``results.csv`` when the parquet file is absent)
 into one row per run with typed columns (strings as pandas' ``string`` dtype, floats as
 ``float64``, the seed as ``int64``) and the units in ``df.attrs["units"]`` (column → unit
-string, SI except ``speed_kmh``). The column names are the tables' (``Metric.column``, e.g.
-``comfort_car_wb_rms`` for the metric ``comfort.car.wb_rms``): identifiers, so that they are
-also valid MATLAB field names and pandas attributes; ``df.attrs["metrics"]`` maps each metric
-column to its registered name.
+string, SI except ``speed_kmh``). The column names are the tables' (``Metric.column``: the
+metric's name, ``comfort_car_wb_rms``, or the RMS set's prefixed one, ``rms_vertical``):
+identifiers, so that they are also valid MATLAB field names and pandas attributes;
+``df.attrs["metrics"]`` maps each metric column to its registered name.
 
 In a comparison folder (one with ``compare.json``) the rows of the best passive damper carry
 ``mode = "passive-best"``; a folder written before that label was introduced (those rows said

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -17,12 +18,13 @@ from railmr_mj.model.analytic import WHEELSET_INPUTS
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DEFAULT_VEHICLE, VEHICLES
 from railmr_mj.model.track import LENGTH_UNITS, MAX_CSV_AMPLITUDE, MAX_CSV_SLOPE
 from railmr_mj.model.track_level import SPELLINGS, parse_level
+from railmr_mj.sim.bounds import settle_warning
 from railmr_mj.sim.devices import DEVICES
 from railmr_mj.sim.engines import ENGINES
 from railmr_mj.sim.runspec import TRACK_CHOICES, RunSpec
 
 __all__ = ["add_common", "add_damper", "add_vehicle", "add_run_arguments", "runspec_from_args", "parse_run_command",
-           "level_value",
+           "level_value", "add_speeds", "add_old_spelling", "warn_short_run",
            "mode_help", "run_modes", "CommandError"]
 
 
@@ -63,6 +65,29 @@ def add_damper(p: argparse.ArgumentParser, default: str | None = DEFAULT_DAMPER)
                         "section in --params overrides its keys")
 
 
+def add_old_spelling(p: argparse.ArgumentParser, old: str, dest: str, **kwargs) -> None:
+    """Accept ``old``, a flag's former spelling, without showing it: hidden from ``--help``
+    and the CLI reference (``help=SUPPRESS``), so a script or a replay command written with it
+    still runs while the documented spelling stays the only one users see."""
+    p.add_argument(old, dest=dest, help=argparse.SUPPRESS, default=argparse.SUPPRESS, **kwargs)
+
+
+def add_speeds(p: argparse.ArgumentParser, default: str = "the parameters' V") -> None:
+    """``--speed-kmh KMH[,KMH…]`` of ``sweep`` and ``compare`` (``--speeds``: the old spelling)."""
+    p.add_argument("--speed-kmh", action="append", dest="speed_kmh", metavar="KMH[,KMH…]",
+                   help=f"running speeds, km/h (default: {default}, m/s in the parameter file)")
+    add_old_spelling(p, "--speeds", "speed_kmh", action="append")
+
+
+def warn_short_run(duration: float, settle: float) -> None:
+    """``run``, ``sweep`` and ``compare``: the one-line warning of a run shorter than twice
+    its settle time (:func:`railmr_mj.sim.bounds.settle_warning`, the API's SettleWarning
+    text), on stderr; nothing for a long enough run."""
+    note = settle_warning(duration, settle)
+    if note:
+        print(f"railmr: warning: {note}", file=sys.stderr)
+
+
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """Every flag of ``railmr run``."""
     add_common(p)
@@ -80,7 +105,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="TOML the controller is designed with (default: the run's --params); "
                         "a plant that differs from its controller's model")
     p.add_argument("--params-sha256", metavar="HEX", default=None,
-                   help="refuse to run unless the parameters (--params loaded, before --speed) have "
+                   help="refuse to run unless the parameters (--params loaded, before --speed-kmh) have "
                         "this SHA-256: replay commands carry it")
     p.add_argument("--controller-params-sha256", metavar="HEX", default=None,
                    help="the same for --controller-params")
@@ -95,7 +120,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="unit of all three columns of a CSV track (default m); heights above "
                         f"{MAX_CSV_AMPLITUDE:g} m or slopes above {100 * MAX_CSV_SLOPE:g} % are refused "
                         "as a likely unit mistake")
-    p.add_argument("--speed", type=float, default=None, help="km/h (default: the parameters' V)")
+    p.add_argument("--speed-kmh", type=float, default=None, dest="speed_kmh", metavar="KMH",
+                   help="running speed, km/h (default: the parameters' V, which is in m/s)")
+    add_old_spelling(p, "--speed", "speed_kmh", type=float)  # older replay commands and scripts
     p.add_argument("--duration", type=float, default=defaults.DURATION,
                    help=f"s (default {defaults.DURATION:g}; docs/defaults.md)")
     p.add_argument("--seed", type=int, default=defaults.SEED,
@@ -137,7 +164,7 @@ def level_value(text: str | None) -> float | str | None:
 def runspec_from_args(args: argparse.Namespace, mode: str | None = None) -> RunSpec:
     """The RunSpec of parsed ``railmr run`` flags (``mode``: one of several ``--mode`` values)."""
     return RunSpec(mode=args.mode if mode is None else mode, track=args.track, level=level_value(args.level),
-                   speed_kmh=args.speed, seed=args.seed, duration=args.duration, engine=args.engine, dt=args.dt,
+                   speed_kmh=args.speed_kmh, seed=args.seed, duration=args.duration, engine=args.engine, dt=args.dt,
                    settle=args.settle, params=args.params, wheelset_input=args.wheelset_input,
                    sensor_noise=args.sensor_noise, device=args.device, damper=args.damper,
                    vehicle=args.vehicle,

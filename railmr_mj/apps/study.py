@@ -18,6 +18,7 @@ from railmr_mj.apps import compare as compare_cli
 from railmr_mj.apps.results_frame import load_results
 from railmr_mj.apps.sweep_run import run_sweep
 from railmr_mj.apps.sweep_spec import SweepError, SweepSpec
+from railmr_mj.sim.bounds import warn_settle
 
 __all__ = ["sweep", "compare"]
 
@@ -41,7 +42,8 @@ def sweep(out: str | Path = "out", spec: SweepSpec | str | Path | None = None, *
     retry_failed : bool
         Run again the cases that have only an ``error.json``.
     **grid
-        The sweep keys (:data:`railmr_mj.apps.sweep_spec.SPEC_KEYS`): ``speeds`` (km/h),
+        The sweep keys (:data:`railmr_mj.apps.sweep_spec.SPEC_KEYS`): ``speed_kmh`` (km/h;
+        ``speeds``, the old spelling, too),
         ``tracks``, ``levels``, ``modes``, ``seeds``, ``duration`` (s), ``engine``, … as lists or
         comma-separated strings, with the command's defaults.
 
@@ -51,8 +53,9 @@ def sweep(out: str | Path = "out", spec: SweepSpec | str | Path | None = None, *
         One row per run (:func:`railmr_mj.load_results`).
     """
     base = SweepSpec.from_toml(spec) if isinstance(spec, (str, Path)) else spec
-    run_sweep(SweepSpec.from_flags(base, **grid), out, workers=workers, progress=progress,
-              retry_failed=retry_failed)
+    grid_spec = SweepSpec.from_flags(base, **grid)
+    run_sweep(grid_spec, out, workers=workers, progress=progress, retry_failed=retry_failed)
+    warn_settle(grid_spec.duration, grid_spec.settle)
     return load_results(out)
 
 
@@ -63,13 +66,13 @@ def _compare_args(controllers: str | Sequence[str], options: dict[str, Any]) -> 
     compare_cli.add_arguments(parser)
     names = controllers if isinstance(controllers, str) else ",".join(controllers)
     args = parser.parse_args(["--controllers", names])
-    allowed = {"speeds", "tracks", "levels", "seeds", "duration", "engine", "params", "length_unit",
+    allowed = {"speed_kmh", "tracks", "levels", "seeds", "duration", "engine", "params", "length_unit",
                "damper", "vehicle", "robustness"}
-    unknown = sorted(set(options) - allowed)
+    unknown = sorted(set(options) - allowed - {"speeds"})
     if unknown:
         raise SweepError(f"unknown compare option(s) {', '.join(unknown)}; valid: {', '.join(sorted(allowed))}")
-    for key, value in options.items():
-        setattr(args, key, value)
+    for key, value in options.items():  # speeds: the old spelling of speed_kmh
+        setattr(args, "speed_kmh" if key == "speeds" else key, value)
     return args
 
 
@@ -90,7 +93,7 @@ def compare(controllers: str | Sequence[str], out: str | Path = "compare-out", *
     progress : bool
         tqdm bar on stderr and the passive-best search's lines on stdout.
     **options
-        ``speeds`` (km/h), ``tracks``, ``levels``, ``seeds``, ``duration`` (s), ``engine``,
+        ``speed_kmh`` (km/h; ``speeds`` too), ``tracks``, ``levels``, ``seeds``, ``duration`` (s), ``engine``,
         ``params``, ``length_unit``, ``damper``, ``vehicle``, ``robustness``, with the
         command's defaults.
 
@@ -101,6 +104,8 @@ def compare(controllers: str | Sequence[str], out: str | Path = "compare-out", *
         ``mode == "passive-best"``.
     """
     args = _compare_args(controllers, options)
-    compare_cli.run_compare(compare_cli.spec_from_args(args), out, workers=workers, progress=progress,
+    spec = compare_cli.spec_from_args(args)
+    compare_cli.run_compare(spec, out, workers=workers, progress=progress,
                             log=print if progress else (lambda *a: None))
+    warn_settle(spec.grid.duration, spec.grid.settle)
     return load_results(out)

@@ -16,7 +16,7 @@ from pathlib import Path
 from railmr_mj import defaults
 from railmr_mj.apps import signals
 from railmr_mj.apps.export import add_export, export_folder
-from railmr_mj.apps.run_args import add_damper, add_vehicle
+from railmr_mj.apps.run_args import add_damper, add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.sweep_run import run_sweep
 from railmr_mj.apps.sweep_spec import ENGINES, SPEC_KEYS, SweepSpec
 from railmr_mj.model.analytic import WHEELSET_INPUTS
@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``railmr sweep`` flags (all of them: do not add cli's common() flags as well)."""
     p.add_argument("--spec", metavar="FILE.toml", help=f"sweep file with keys {', '.join(SPEC_KEYS)}; "
                    "flags given on the command line override it")
-    p.add_argument("--speeds", action="append", metavar="KMH[,KMH…]", help="km/h (default: the parameters' V)")
+    add_speeds(p)
     p.add_argument("--tracks", action="append", metavar="NAME[,NAME…]",
                    help="fra1…fra6 | erri-low | erri-high | periodic | FILE.csv (default fra6)")
     p.add_argument("--levels", action="append", metavar="X[,X…]",
@@ -82,6 +82,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{kept} finished runs are kept in {args.out}/runs and {args.out}/results.csv; "
               "run the same command again to resume", file=sys.stderr)
         return signals.exit_code(exc)
+    warn_short_run(spec.duration, spec.settle)  # as railmr run does: after the runs
     exported = export_folder(args.out, args.export or [])
     if args.json:
         print(json.dumps(report.to_dict()))

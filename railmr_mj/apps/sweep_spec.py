@@ -38,7 +38,7 @@ from railmr_mj.sim.bounds import check_seed
 from railmr_mj.sim.engines import ENGINES
 from railmr_mj.sim.runspec import RunSpec
 
-__all__ = ["SweepError", "SweepSpec", "Case", "SPEC_KEYS", "ENGINES", "valid_modes", "MAX_RUNS"]
+__all__ = ["SweepError", "SweepSpec", "Case", "SPEC_KEYS", "KEY_ALIASES", "ENGINES", "valid_modes", "MAX_RUNS"]
 
 # One directory per run under <out>/runs/, and the tables hold every run in memory: beyond
 # this, split the grid into several sweeps (several --out folders).
@@ -167,9 +167,28 @@ class Case:
 # The grid
 # ---------------------------------------------------------------------------------------------
 
-SPEC_KEYS = ("speeds", "tracks", "levels", "modes", "seeds", "duration", "engine", "dt", "params",
+SPEC_KEYS = ("speed_kmh", "tracks", "levels", "modes", "seeds", "duration", "engine", "dt", "params",
              "settle", "wheelset_input", "sensor_noise", "damper", "length_unit", "vehicle")
 _LIST_KEYS = ("speeds", "tracks", "levels", "modes", "seeds")
+# The speed is spelled speed_kmh wherever a user types it (RunSpec, --speed-kmh, the tables'
+# column); the field keeps its name ``speeds`` (sweep.json, SweepSpec(speeds=…)), which sweep
+# files and flags still accept as the old spelling.
+KEY_ALIASES = {"speed_kmh": "speeds"}
+_ACCEPTED_KEYS = SPEC_KEYS + tuple(KEY_ALIASES.values())
+_SHOWN = {field: key for key, field in KEY_ALIASES.items()}  # field → the name messages give
+
+
+def _fields(values: dict[str, Any], where: str = "") -> dict[str, Any]:
+    """``values`` with each key under its field's name (``speed_kmh`` → ``speeds``)."""
+    out = dict(values)
+    for key, field_name in KEY_ALIASES.items():
+        if key in out:
+            if out.get(field_name) is not None and out[key] is not None:
+                raise SweepError(f"{where}give '{key}' or its old spelling '{field_name}', not both")
+            value = out.pop(key)
+            if value is not None or field_name not in out:
+                out[field_name] = value
+    return out
 
 
 @dataclass(frozen=True)
@@ -179,7 +198,9 @@ class SweepSpec:
     Attributes
     ----------
     speeds : tuple of float or None
-        Running speeds, km/h; ``None`` = the parameters' V.
+        Running speeds, km/h (the key ``speed_kmh`` of sweep files, ``--speed-kmh`` and
+        :meth:`from_flags`; ``speeds`` there too as the old spelling); ``None`` = the
+        parameters' ``V`` (the model's speed in m/s).
     tracks : tuple of str
         ``fra1``…``fra6``, ``erri-low``, ``erri-high``, ``periodic`` or a CSV file path.
     levels : tuple of float or str
@@ -234,14 +255,14 @@ class SweepSpec:
                 value = (value,)
             value = tuple(value)
             if not value:
-                raise SweepError(f"'{key}' is empty: give at least one value")
+                raise SweepError(f"'{_SHOWN.get(key, key)}' is empty: give at least one value")
             object.__setattr__(self, key, value)
         n_runs = math.prod(len(getattr(self, k)) for k in _LIST_KEYS)
         if n_runs > MAX_RUNS:
             raise SweepError(f"the grid has {n_runs} runs, more than the {MAX_RUNS} one sweep "
                              f"folder holds (one directory each): split it into several sweeps")
         object.__setattr__(self, "speeds", tuple(
-            None if s is None else _number("speeds", s, positive=True) for s in self.speeds))
+            None if s is None else _number("speed_kmh", s, positive=True) for s in self.speeds))
         object.__setattr__(self, "levels", tuple(_level(x) for x in self.levels))
         object.__setattr__(self, "seeds", tuple(_integer("seeds", s) for s in self.seeds))
         object.__setattr__(self, "modes", tuple(str(m) for m in self.modes))
@@ -295,14 +316,15 @@ class SweepSpec:
     def from_flags(cls, base: "SweepSpec | None" = None, **flags: Any) -> "SweepSpec":
         """A spec from command-line values; ``None`` values keep ``base``'s (or the default).
 
-        List keys (speeds, tracks, levels, modes, seeds) take a list, a comma-separated string
-        or a list of such strings (``--seeds 1,2 --seeds 3``); seeds also take ranges ``1-5``.
+        List keys (speed_kmh, tracks, levels, modes, seeds) take a list, a comma-separated
+        string or a list of such strings (``--seeds 1,2 --seeds 3``); seeds also take ranges
+        ``1-5``. ``speeds`` is accepted for ``speed_kmh`` (:data:`KEY_ALIASES`).
         """
-        unknown = sorted(set(flags) - set(SPEC_KEYS))
+        unknown = sorted(set(flags) - set(_ACCEPTED_KEYS))
         if unknown:
             raise SweepError(f"unknown sweep key(s) {', '.join(unknown)}; valid: {', '.join(SPEC_KEYS)}")
         values = dataclasses.asdict(base) if base is not None else {}
-        for key, value in flags.items():
+        for key, value in _fields(flags).items():
             if value is None:
                 continue
             if key in _LIST_KEYS:
@@ -312,7 +334,8 @@ class SweepSpec:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "SweepSpec":
-        """A spec from a TOML file with the keys of :data:`SPEC_KEYS` (top level).
+        """A spec from a TOML file with the keys of :data:`SPEC_KEYS` (top level; ``speeds`` is
+        accepted for ``speed_kmh``).
 
         Relative paths (``params``, CSV tracks) are relative to the TOML file's directory.
         """
@@ -325,10 +348,11 @@ class SweepSpec:
             raise SweepError(f"{path}: not UTF-8 text, so not a sweep file") from None
         except tomllib.TOMLDecodeError as exc:
             raise SweepError(f"{path}: not valid TOML ({exc})") from None
-        unknown = sorted(set(data) - set(SPEC_KEYS))
+        unknown = sorted(set(data) - set(_ACCEPTED_KEYS))
         if unknown:
             raise SweepError(f"{path}: unknown key(s) {', '.join(unknown)}; valid keys: "
                              f"{', '.join(SPEC_KEYS)}")
+        data = _fields(data, f"{path}: ")
         here = path.resolve().parent
 
         def rel(p: str) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Mapping
 
 from railmr_mj.analysis.metrics import METRICS, reduction
+from railmr_mj.model.params import DEFAULT_VEHICLE
 from railmr_mj.reproduction.claims import MODEL_PROPERTY
 from railmr_mj.reproduction.comfort_report import comfort_markdown
 from railmr_mj.reproduction.damper_report import damper_section
@@ -121,14 +122,20 @@ def comfort_inputs(r: ReproductionResult) -> dict[str, Mapping[str, Mapping[str,
     return {"random": r.table3.metrics, "periodic": r.periodic.metrics}
 
 
+def _on_vehicle(s: Settings) -> str:
+    """The title's tail: which vehicle, when it is not the paper's (the paper's own numbers
+    beside ours are then those of another vehicle)."""
+    return "" if s.vehicle == DEFAULT_VEHICLE else f", vehicle {s.vehicle}"
+
+
 def table3_markdown(table3: Table3, calibration: Calibration, engine: str, settings: Settings,
                     comfort: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None) -> str:
     """``table3.md``: every cell ours vs paper with the ratio, the 21 reductions, and the
     ride-comfort table of ``comfort`` ({input: {row: metrics}}, :func:`comfort_inputs`)."""
     s, cal = settings, calibration
     txt = [
-        "# Table 3 — car-body RMS acceleration, random input\n",
-        f"Engine **{engine}**; {len(s.seeds)} seeds × {s.duration:g} s (RMS from t = {s.t_start:g} s), "
+        "# Table 3 — car-body RMS acceleration, random input" + _on_vehicle(s) + "\n",
+        f"Vehicle **{s.vehicle}**, engine **{engine}**; {len(s.seeds)} seeds × {s.duration:g} s (RMS from t = {s.t_start:g} s), "
         f"track **{cal.spectrum}** (FRA class 6, independent vertical profile and "
         f"cross-level) at level **{cal.level:.5f}**, calibrated so that the Passive "
         f"car-body vertical RMS is {1e3 * cal.target_vertical:.1f}e-3 m/s² "
@@ -567,12 +574,12 @@ def _best_section(r: ReproductionResult) -> list[str]:
 def _run_and_calibration(r: ReproductionResult) -> list[str]:
     cal, s = r.calibration, r.settings
     return [
-        "# Reproduction of Liao & Wang (2003), Table 3 and Figures 4–10\n",
+        "# Reproduction of Liao & Wang (2003), Table 3 and Figures 4–10" + _on_vehicle(s) + "\n",
         f"Engine **{r.engine}** for Table 3 and the periodic runs; analytic engine for "
         f"calibration and the investigation. {len(s.seeds)} seeds × {s.duration:g} s random, "
         f"{s.periodic_duration:g} s periodic, RMS from t = {s.t_start:g} s, engine step "
-        f"{s.dt:g} s, control step 1 ms. MR damper set **{s.damper}** (docs/model.md §2.3, "
-        f"§3.7). Wall time {r.wall_time_s:.1f} s.\n",
+        f"{s.dt:g} s, control step 1 ms. Vehicle **{s.vehicle}** (docs/vehicles.md), MR damper "
+        f"set **{s.damper}** (docs/model.md §2.3, §3.7). Wall time {r.wall_time_s:.1f} s.\n",
         "## Input and calibration\n",
         f"Random input: **{cal.spectrum}** — FRA class 6 (Hamid & Yang 1981), independent "
         "vertical-profile and cross-level components, wavelengths 1–200 m, rails "

@@ -40,7 +40,7 @@ import numpy as np
 
 from controllers.registry import CONTROL_DT
 from railmr_mj.analysis import metrics as mt
-from railmr_mj.model.params import DEFAULT_DAMPER, Params, load_params
+from railmr_mj.model.params import DEFAULT_DAMPER, DEFAULT_VEHICLE, Params, load_params
 from railmr_mj.reproduction import claims as cl
 from railmr_mj.reproduction.damper_demo import figure4_demo
 from railmr_mj.reproduction.damper_sets import damper_comparison, damper_ranges
@@ -121,7 +121,8 @@ def _energy_inputs(rnd: RandomTable, per: PeriodicResult) -> tuple[dict, dict, f
 
 def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Params | None = None,
               progress: bool = True, settings: Settings | None = None,
-              workers: int | None = None, damper: str = DEFAULT_DAMPER) -> ReproductionResult:
+              workers: int | None = None, damper: str = DEFAULT_DAMPER,
+              vehicle: str = DEFAULT_VEHICLE) -> ReproductionResult:
     """Reproduce Table 3 and Figures 4–10 of Liao & Wang (2003) and check the paper's claims.
 
     Parameters
@@ -148,6 +149,9 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
         Named damper set of the MR rows (``params.DAMPER_SETS``). Any set but ``paper`` adds
         the paper damper's rows on the same tracks, side by side in report.md ("With a
         railway-size damper", ``results.json`` ``damper_comparison``).
+    vehicle : str
+        Named vehicle or vehicle file (``params.VEHICLES``): the vehicle ``params`` was loaded
+        on, named by the reports; without ``params``, the parameters are loaded on it.
 
     Returns
     -------
@@ -159,13 +163,13 @@ def reproduce(out: Path, engine: str = "mujoco", quick: bool = False, params: Pa
         ``best_row``, ``best_vs_on`` (%), ``wall_time_s``, ``out``.
     """
     t0 = time.perf_counter()
-    s = dataclasses.replace(settings or (QUICK if quick else FULL), damper=damper)
-    params = params or load_params(damper=damper)
+    s = dataclasses.replace(settings or (QUICK if quick else FULL), damper=damper, vehicle=vehicle)
+    params = params or load_params(damper=damper, vehicle=vehicle)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = _Log(progress)
     log(f"engine {engine}, {len(s.seeds)} seeds × {s.duration:g} s ({'quick' if quick else 'full'}), "
-        f"damper {damper}")
+        f"damper {damper}, vehicle {vehicle}")
 
     d = out / FIGURES_PARTIAL  # drawn as their data exists; moved to figures/ once all are there
     shutil.rmtree(d, ignore_errors=True)  # what a failed run left

@@ -59,6 +59,7 @@ class Settings:
     figures: bool = True
     investigation: bool = True
     damper: str = "paper"  # the named MR damper set of the MR rows (params.DAMPER_SETS)
+    vehicle: str = "paper"  # the named vehicle or vehicle file of every run (params.VEHICLES)
 
 
 # --------------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ from __future__ import annotations
 import inspect
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import MAX_DT, Scenario
 
 __all__ = ["MAX_SEED", "STEPS_PER_WAVELENGTH", "BYTES_PER_STEP", "check_fields", "check_seed", "settle_warning",
+           "SettleWarning", "warn_settle",
            "shortest_wavelength", "check_rate_and_size", "check_scenario", "memory_limit"]
 
 # Seeds go into JSON and the results tables; JSON readers that hold numbers as doubles
@@ -63,18 +65,34 @@ def check_fields(seed: object, level: float | None, settle: float, duration: flo
         raise ValueError(f"--duration must be a finite number of seconds, got {short(duration)}")
 
 
-def settle_warning(duration: float, settle: float) -> str:
+class SettleWarning(UserWarning):
+    """A run shorter than twice its settle time: its metrics start at half the run, not at the
+    settle time (the API's form of the command line's one-line warning)."""
+
+
+def settle_warning(duration: float, settle: float, flags: bool = True) -> str:
     """The one-line warning of a run too short for its settle time (s), or ``""``.
 
     The metrics start at min(settle, duration/2) (``RunSpec.t_start``), so a run keeps half of
     itself to measure. A run shorter than twice the settle time is warned about, not refused:
     its numbers stay what they were, and the warning says where the metrics start instead.
+    ``flags``: name the command line's ``--duration``/``--settle``, else the fields
+    ``duration``/``settle`` (RunSpec, SweepSpec). ``railmr run``, ``sweep`` and ``compare``
+    print it, the API warns with it (:func:`warn_settle`).
     """
     if duration >= 2 * settle:
         return ""
-    return (f"--duration {duration:g} s is shorter than twice --settle {settle:g} s: the metrics "
+    d, s = ("--duration", "--settle") if flags else ("duration", "settle")
+    return (f"{d} {duration:g} s is shorter than twice {s} {settle:g} s: the metrics "
             f"start at t = {0.5 * duration:g} s (half the run), not at the settle time; "
-            f"give --duration {2 * settle:g} s or more, or a --settle of at most {0.5 * duration:g} s")
+            f"give {d} {2 * settle:g} s or more, or a {s} of at most {0.5 * duration:g} s")
+
+
+def warn_settle(duration: float, settle: float, stacklevel: int = 3) -> None:
+    """:func:`settle_warning` as a :class:`SettleWarning` (``warnings.warn``), for the API."""
+    note = settle_warning(duration, settle, flags=False)
+    if note:
+        warnings.warn(note, SettleWarning, stacklevel=stacklevel)
 
 
 def shortest_wavelength(track_name: str, params: Params, length_unit: str = "m") -> float:

@@ -123,7 +123,7 @@ class RunSpec:
         if not self.duration > 0:
             raise ValueError(f"--duration must be > 0 s, got {self.duration}")
         if self.speed_kmh is not None and not self.speed_kmh > 0:
-            raise ValueError(f"--speed must be > 0 km/h, got {self.speed_kmh}")
+            raise ValueError(f"--speed-kmh must be > 0 km/h, got {self.speed_kmh}")
         if self.is_random and self.track not in track.SPECTRA:
             raise ValueError(unknown_name("--track", self.track, TRACK_CHOICES))
         if self.engine not in ENGINES:
@@ -249,7 +249,7 @@ class RunSpec:
         if level is not None:
             cmd += ["--level", repr(level)]
         if self.speed_kmh is not None:
-            cmd += ["--speed", repr(self.speed_kmh)]
+            cmd += ["--speed-kmh", repr(self.speed_kmh)]
         cmd += ["--duration", repr(self.duration), "--seed", str(self.seed),
                 "--engine", self.engine, "--dt", repr(self.dt), "--settle", repr(self.settle),
                 "--wheelset-input", self.wheelset_input, "--sensor-noise", repr(self.sensor_noise)]
