@@ -151,5 +151,8 @@ def test_compare_figures_show_the_seed_spread_and_fit_a_slide():
             assert all(c.has_yerr == spread for c in bars), (build.__name__, seeds)
             got = {c.get_label(): c.lines[0].get_marker() for c in bars}
             assert len(set(got.values())) == len(names)
+            if build is speed_figure:  # the rows a little apart: no bar hides another at one speed
+                xs = [c.lines[0].get_xdata()[0] for c in fig.axes[0].containers]
+                assert len(set(xs)) == len(names) and max(xs) - min(xs) < 0.05 * (200 - 120)
     hollow = pareto_figure(_summary(names, 3)).axes[0].containers[names.index("ideal-semiactive")]
     assert hollow.lines[0].get_markerfacecolor() == "none" and figure_style("ideal-semiactive").hollow

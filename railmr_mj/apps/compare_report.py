@@ -6,6 +6,7 @@ dotted in every figure: they show what no realizable law can reach, never a resu
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Mapping, NamedTuple, Sequence
 
@@ -176,7 +177,10 @@ _SPARE_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*", "h", "p", "<", ">", "d
 _PASSIVE_BEST_STYLE = dict(color="black", lw=1.2, ls="--")
 _PASSIVE_BEST_MARKER = "x"
 ERROR_BARS = ("error bars: ±1 standard deviation over seeds (sample, ddof = 1); in the Pareto "
-              "plot pooled over the operating points")
+              "plot pooled over the operating points; against speed, the rows are drawn a little "
+              "apart along the speed axis (at most ±1.5 % of its span) so that their bars do not "
+              "cover each other")
+DODGE = 0.03  # total sideways spread of the rows in the speed figure, share of the speed span
 
 
 class FigureStyle(NamedTuple):
@@ -233,8 +237,9 @@ def _spread(values: Sequence[float]) -> Sequence[float] | None:
 
 def _legend_below(fig, ax) -> None:
     handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(5, max(1, len(labels))), fontsize=8,
-               frameon=False)
+    rows = max(1, math.ceil(len(labels) / 5))  # at most 5 columns, the rows evenly filled
+    fig.legend(handles, labels, loc="outside lower center", ncol=max(1, math.ceil(len(labels) / rows)),
+               fontsize=8, frameon=False)
 
 
 def _new_figure(nrows: int, ncols: int):
@@ -273,11 +278,16 @@ def speed_figure(summary: CompareSummary):
     for (trk, lvl), (top, bottom) in zip(tracks, panels):
         here = sorted((r for r in summary.rankings if (r.condition.track, r.condition.level) == (trk, lvl)),
                       key=lambda r: r.condition.speed_kmh or 0)
-        for name in summary.controllers:
+        speeds = [r.condition.speed_kmh or 0.0 for r in here]
+        span = (max(speeds) - min(speeds)) or 0.2 * max(speeds) or 1.0
+        order = list(summary.controllers)
+        for name in order:
             pts = [(r.condition.speed_kmh, row) for r in here for row in r.rows if row.controller == name]
             if not pts:
                 continue
-            v = [p[0] for p in pts]
+            # Each row a little apart (same offset at every speed): bars at one speed stay apart.
+            shift = DODGE * span * (order.index(name) / max(1, len(order) - 1) - 0.5)
+            v = [p[0] + shift for p in pts]
             st = figure_style(name)
             kw = dict(_point_kw(name), ls=st.ls, lw=st.lw, ms=5)
             top.errorbar(v, [1e3 * row.wb.mean for _, row in pts],
@@ -288,7 +298,8 @@ def speed_figure(summary: CompareSummary):
         top.set(title=f"{trk} (level {level}): car-body Wb RMS", ylabel="car-body Wb RMS (10⁻³ m/s²)")
         bottom.set(title=f"{trk} (level {level}): Sperling Wz", ylabel="car-body Sperling Wz")
         for ax in (top, bottom):
-            ax.set(xlabel="speed (km/h)")
+            ax.set(xlabel="speed (km/h; the rows a little apart)")
+            ax.set_xticks(sorted(set(speeds)))  # the operating points, not the offsets
             ax.grid(alpha=0.3)
     fig.suptitle("Ride comfort against speed: mean over " + (
         f"{n_seeds} seeds; error bars ±1 standard deviation over seeds" if n_seeds > 1 else "one seed"))
