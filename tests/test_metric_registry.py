@@ -30,9 +30,9 @@ def test_the_builtins_load_in_one_order_whichever_module_comes_first():
     assert via_registry == _units_after("import railmr_mj.analysis.comfort")  # comfort first
     assert via_registry == _units_after("import railmr_mj.sim.scenario")
     names = list(via_registry)
-    assert names[0] == "vertical" and any(n.startswith("comfort.") for n in names)
-    assert max(i for i, n in enumerate(names) if not n.startswith("comfort.")) < \
-        min(i for i, n in enumerate(names) if n.startswith("comfort."))  # the RMS set, then comfort
+    assert names[0] == "vertical" and any(n.startswith("comfort_") for n in names)
+    assert max(i for i, n in enumerate(names) if not n.startswith("comfort_")) < \
+        min(i for i, n in enumerate(names) if n.startswith("comfort_"))  # the RMS set, then comfort
     assert via_registry["vertical"] == "m/s²"
 
 
