@@ -445,7 +445,7 @@ def test_summary_series_are_the_difference_and_the_running_rms(comparison):
     for name, res in runs.items():
         rms, t0 = _values(path, f"/{name}/comfort/fl/wb_running_rms")
         assert t0 == pytest.approx(0.5) and rms.size == len(res.t) - res.window(0.5).start
-        assert rms[-1] == pytest.approx(res.metrics(0.5)["comfort.fl.wb_rms"], rel=1e-12)
+        assert rms[-1] == pytest.approx(res.metrics(0.5)["comfort_fl_wb_rms"], rel=1e-12)
         np.testing.assert_allclose(rms[99], np.sqrt(np.mean(wb[name][res.window(0.5)][:100] ** 2)), rtol=1e-12)
 
 
@@ -473,8 +473,8 @@ def test_metrics_table_is_what_run_reports(tmp_path, capsys):
     assert "t ≥ 0.4 s" in text
     cells = _table_cells(text)
     for key, value in report["metrics"].items():
-        if key.startswith("comfort."):
-            _, loc, index = key.split(".")
+        if key.startswith("comfort_"):  # comfort_<location>_<index>: no location has an "_"
+            _, loc, index = key.split("_", 2)
             assert cells[f"{loc} {index}"] == [comfort_cell(report["comfort"][loc][index])], key
         else:
             assert cells[key] == [metric_cell(float("nan") if value is None else value)], key
