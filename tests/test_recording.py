@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,8 +18,10 @@ from railmr_mj.analysis import comfort, weighting  # noqa: E402
 from railmr_mj.apps import cli  # noqa: E402
 from railmr_mj.apps.layout import run_colors  # noqa: E402
 from railmr_mj.apps.recording import (  # noqa: E402
+    DEFAULT_EXAGGERATION,
     TIMELINE,
     comfort_entities,
+    default_exaggeration,
     frame_indices,
     record,
     record_comparison,
@@ -29,7 +32,9 @@ from railmr_mj.apps.recording import (  # noqa: E402
 from railmr_mj.apps.recording_metrics import comfort_cell, metric_cell, run_metrics  # noqa: E402
 from railmr_mj.manifest import manifest  # noqa: E402
 from railmr_mj.model import track  # noqa: E402
+from railmr_mj.model.paper_level import paper_level  # noqa: E402
 from railmr_mj.model.params import default_params  # noqa: E402
+from railmr_mj.sim.runspec import RunSpec  # noqa: E402
 from railmr_mj.sim.scenario import Scenario  # noqa: E402
 from railmr_mj.sim.simulate import simulate  # noqa: E402
 from railmr_mj.vocabulary import DAMPERS  # noqa: E402
@@ -501,3 +506,20 @@ def test_comparison_about_gives_the_metrics_from_the_settle_time(comparison):
         assert cells[f"`{name}`"][-2:] == [f"{m['comfort.car.wb_rms']:.4e} m/s²", f"{m['vertical']:.4e} m/s²"]
         whole = np.sqrt(np.mean(res.qdd[:, 0] ** 2))
         assert f"{whole:.4e}" not in cells[f"`{name}`"][-1]
+
+
+def test_default_exaggeration_draws_the_motion_about_as_large_at_every_level():
+    """×200 at the paper level; on a rougher track divided by how much rougher, rounded down
+    to 1-2-5 (fra5 at level 1 is the paper level × 65: ×3.07 → ×2); the roughest run governs."""
+    def run(**kw):
+        return SimpleNamespace(spec=RunSpec(**kw))
+
+    assert default_exaggeration([run(track="fra5", level="paper")]) == DEFAULT_EXAGGERATION
+    assert default_exaggeration([run(track="fra5", level="paper×0.5")]) == DEFAULT_EXAGGERATION
+    rougher = 1.0 / paper_level("fra5")
+    assert 10 < rougher < 200  # the study default is much rougher than the paper level
+    want = DEFAULT_EXAGGERATION / rougher
+    got = default_exaggeration([run(track="fra5", level="paper"), run(track="fra5", level=1)])
+    assert got <= want < 2.5 * got and got in (1, 2, 5, 10, 20, 50, 100)
+    assert default_exaggeration([run(track="periodic"), SimpleNamespace(spec=None)]) == DEFAULT_EXAGGERATION
+    assert default_exaggeration([run(track="fra6", level=1e6)]) == 1.0

@@ -130,6 +130,7 @@ def record_comparisons(spec: CompareSpec, summary: CompareSummary, out: str | Pa
         for name in chosen:
             spec_run = picked[name].runspec()
             results[name] = simulate(spec_run.scenario(), engine=spec_run.engine)
+            results[name].spec = spec_run  # its level sets the 3D exaggeration (recording.py)
         params = picked["passive-on"].runspec().load_params()
         speed = "V" if r.condition.speed_kmh is None else f"{r.condition.speed_kmh:g}kmh"
         path = Path(rerun_dir) / f"{r.condition.track}_{speed}_seed{seed}.rrd"

@@ -92,6 +92,7 @@ from railmr_mj.apps.recording_metrics import (
 from railmr_mj.apps.recording_summary import log_summary_series
 from railmr_mj.apps.recording_text import SceneText, about, comparison_about, details
 from railmr_mj.apps.summary_view import METRICS_ENTITY, SummaryPlan, SummaryRun
+from railmr_mj.model.paper_level import paper_level
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import TIMELINE
@@ -107,10 +108,29 @@ __all__ = [
     "track_plane",
     "DEFAULT_FPS",
     "DEFAULT_EXAGGERATION",
+    "default_exaggeration",
     "TIMELINE",
 ]
 
-DEFAULT_EXAGGERATION = 200.0
+DEFAULT_EXAGGERATION = 200.0  # the 3D factor that suits the paper level (motions of a few mm)
+
+
+def default_exaggeration(results: Sequence[Result]) -> float:
+    """The 3D factor when none is given: :data:`DEFAULT_EXAGGERATION` at the paper level or
+    below, divided by how much rougher the roughest run's random track is (its level over the
+    spectrum's paper level), rounded down to 1, 2 or 5 × 10^k and at least 1. The motion is then
+    drawn about as large at every level: at the study default, level 1 (the paper level × 26 to
+    × 65 by class), ×200 would swing the car body by metres. Runs without a RunSpec or on a
+    periodic or CSV track keep :data:`DEFAULT_EXAGGERATION`."""
+    ratios = [spec.track_level().factor / paper_level(spec.track)
+              for spec in (getattr(r, "spec", None) for r in results)
+              if spec is not None and spec.is_random]
+    rougher = max([1.0, *ratios])
+    ex = DEFAULT_EXAGGERATION / rougher
+    if ex >= DEFAULT_EXAGGERATION:
+        return DEFAULT_EXAGGERATION
+    decade = 10.0 ** math.floor(math.log10(ex))
+    return max(1.0, max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= ex))
 
 
 def _check(result: Result) -> int:
@@ -126,8 +146,12 @@ def _check(result: Result) -> int:
     return n
 
 
-def _drawing(results: Sequence[Result], exaggeration: float, fps: float, about_track: bool) -> Drawing:
-    """The checked drawing settings (ValueError for a bad factor or rate)."""
+def _drawing(results: Sequence[Result], exaggeration: float | None, fps: float,
+             about_track: bool) -> Drawing:
+    """The checked drawing settings (ValueError for a bad factor or rate); ``exaggeration``
+    None: :func:`default_exaggeration`."""
+    if exaggeration is None:
+        exaggeration = default_exaggeration(results)
     if not (math.isfinite(exaggeration) and exaggeration > 0):
         raise ValueError(f"exaggeration must be finite and > 0, got {exaggeration!r}")
     frame_indices(1, 1.0, fps)  # rejects a bad fps before anything is written
@@ -149,7 +173,7 @@ def record(
            result: Result,
            params: Params,
            path: str | Path,
-           exaggeration: float = DEFAULT_EXAGGERATION,
+           exaggeration: float | None = None,
            application_id: str = "railmr",
            *,
            fps: float = DEFAULT_FPS,
@@ -168,8 +192,9 @@ def record(
         The parameters the run used (geometry, V for the rail profile, passenger points).
     path : str or Path
         Output .rrd file (parent directories are created).
-    exaggeration : float
-        Factor on every motion in the 3D scene (not on the time series), > 0.
+    exaggeration : float, optional
+        Factor on every motion in the 3D scene (not on the time series), > 0; None:
+        :func:`default_exaggeration` (×200 at the paper level, less on a rougher track).
     application_id : str
         Rerun application id.
     fps : float
@@ -212,7 +237,7 @@ def record_comparison(
                       results: Mapping[str, Result],
                       params: Params,
                       path: str | Path,
-                      exaggeration: float = DEFAULT_EXAGGERATION,
+                      exaggeration: float | None = None,
                       application_id: str = "railmr",
                       *,
                       fps: float = DEFAULT_FPS,

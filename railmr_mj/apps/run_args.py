@@ -137,8 +137,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "; ".join(f"{n}: {e.description}" for n, e in ENGINES.items()))
     p.add_argument("--out", metavar="DIR", help="write timeseries.npz and summary.json here")
     p.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording of the run")
-    p.add_argument("--rerun-exaggeration", type=float, default=200.0,
-                   help="factor on the motions in the recording's 3D scene (default 200)")
+    p.add_argument("--rerun-exaggeration", type=float, default=None,
+                   help="factor on the motions in the recording's 3D scene (default: 200 at the "
+                        "paper level, divided by how much rougher the track is, at least 1)")
     p.add_argument("--rerun-fps", type=float, default=50.0,
                    help="rate of the recording's 3D scene, Hz (time series stay at full rate)")
 
