@@ -43,48 +43,6 @@ CLI_NOTES: dict[tuple[str, str], str] = {
     ("", "--version"): "print railmr's version and exit",
 }
 
-# Parameter keys whose TOML comment gives no unit or no meaning: (unit, meaning); "" keeps the
-# comment's. Units follow the schema's docstrings (railmr_mj/model/params.py); meanings
-# docs/model.md §2–§5.
-PARAM_NOTES: dict[tuple[str, str], tuple[str, str]] = {
-    ("mr_damper", "c0a"): ("", "viscous damping c0 of the Bouc–Wen branch at 0 V (Eq. 13c)"),
-    ("mr_damper", "c0b"): ("", "voltage slope of c0 (Eq. 13c)"),
-    ("mr_damper", "k0"): ("", "stiffness k0 beside the Bouc–Wen element (Eq. 12)"),
-    ("mr_damper", "c1a"): ("", "series dashpot c1 at 0 V (Eq. 13b); the damper's damping at "
-                               "small rates"),
-    ("mr_damper", "c1b"): ("", "voltage slope of c1 (Eq. 13b)"),
-    ("mr_damper", "k1"): ("", "accumulator stiffness k1 (Eq. 10)"),
-    ("mr_damper", "alpha_a"): ("", "Bouc–Wen gain α at 0 V (Eq. 13a)"),
-    ("mr_damper", "alpha_b"): ("", "voltage slope of α (Eq. 13a)"),
-    ("mr_damper", "gamma"): ("", "Bouc–Wen shape parameter γ (Eq. 11)"),
-    ("mr_damper", "beta"): ("", "Bouc–Wen shape parameter β (Eq. 11)"),
-    ("mr_damper", "A"): ("1", "Bouc–Wen parameter A (Eq. 11)"),
-    ("mr_damper", "n"): ("1", "Bouc–Wen exponent n (Eq. 11; only n = 2 is implemented)"),
-    ("mr_damper", "eta"): ("", "rate η of the first-order voltage filter (Eq. 14)"),
-    ("damper_controller", "N"): ("1", "number of comparisons N of the Equation 20 damper "
-                                      "controller (1 to 10⁴)"),
-    ("damper_controller", "k"): ("1", "step k of the Equation 20 damper controller "
-                                      "(\"a small constant\")"),
-    ("passenger", "xd"): ("", "distance of the passenger points forward of / behind the car-body "
-                              "centre (Eq. 23)"),
-    ("passenger", "yd"): ("", "distance of the passenger points to each side of the car-body "
-                              "centre (Eq. 23)"),
-    ("passenger", "zd"): ("", "height of the passenger points (Eq. 23's vertical accelerations do "
-                              "not depend on it)"),
-    ("periodic_track", "amplitude"): ("", "rail-joint amplitude A of Equations 24–25 (read as "
-                                          "25.4 mm, docs/model.md §4.7)"),
-    ("periodic_track", "rail_length"): ("", "rail length L of Equations 24–25"),
-    ("geometry", "wheel_radius"): ("", "wheel radius (visual only)"),
-    ("geometry", "car_length"): ("", "car-body box length (visual only, except as the beam length "
-                                     "of [flexible_car_body] when its length is 0)"),
-    ("geometry", "car_width"): ("", "car-body box width (visual only)"),
-    ("geometry", "car_height"): ("", "car-body box height (visual only)"),
-    ("geometry", "truck_length"): ("", "truck box length (visual only)"),
-    ("geometry", "truck_width"): ("", "truck box width (visual only)"),
-    ("geometry", "truck_height"): ("", "truck box height (visual only)"),
-    ("semiactive_laws", "hybrid_alpha"): ("1", ""),
-}
-
 RULE_TEXT = {"positive": "> 0", "nonneg": "≥ 0", "signed": "any finite value",
              "int_pos": f"whole number, 1 to {P.MAX_COUNT}",
              "modes": f"whole number, 0 to {P.MAX_BENDING_MODES}"}
@@ -233,7 +191,7 @@ def parameter_keys() -> list[Key]:
     Raises
     ------
     Undocumented
-        A key whose unit or meaning neither its TOML comment nor :data:`PARAM_NOTES` gives.
+        A key whose TOML comment gives no unit or no meaning.
     """
     heads, comments = _comments(_data(P.DATA_FILE))
     damper_comments = _comments(_damper(P.DEFAULT_DAMPER))[1]
@@ -247,11 +205,9 @@ def parameter_keys() -> list[Key]:
         for f in fields(cls):
             comment = (damper_comments if section == "mr_damper" else comments).get((section, f.name), "")
             unit, meaning = _unit_and_meaning(comment)
-            note_unit, note_meaning = PARAM_NOTES.get((section, f.name), ("", ""))
-            unit, meaning = note_unit or unit, note_meaning or meaning
             if not unit or not meaning:
                 raise Undocumented(f"[{section}] {f.name}: no unit or meaning in its TOML comment "
-                                   "and no PARAM_NOTES entry")
+                                   "(write it as '# UNIT, meaning' or '# dimensionless, meaning')")
             if section == "mr_damper":
                 defaults = {name: s[f.name] for name, s in sets.items()}
             elif section in P.VEHICLE_SECTIONS:
