@@ -39,11 +39,14 @@ class Runner:
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      env=env(), cwd=scratch)
 
-    def __call__(self, *argv: str, cwd: Path | None = None) -> Proc:
+    def __call__(self, *argv: str, cwd: Path | None = None, umask: int | None = None,
+                 fsize: int | None = None) -> Proc:
+        """Run ``railmr argv`` in ``cwd``, optionally with a ``umask`` and a file-size limit of
+        ``fsize`` bytes (a full disk: tests/hostile_server.py)."""
         self.n += 1
         out, err = self.scratch / f"{self.n}.out", self.scratch / f"{self.n}.err"
         req = {"argv": [str(a) for a in argv], "cwd": str(cwd or self.scratch),
-               "stdout": str(out), "stderr": str(err)}
+               "stdout": str(out), "stderr": str(err), "umask": umask, "fsize": fsize}
         self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()

@@ -1,7 +1,9 @@
 """A process that runs ``railmr`` command lines, each in its own forked process.
 
 The hostile suite (tests/test_hostile.py) sends one JSON request a line on stdin:
-``{"argv": [...], "cwd": DIR, "stdout": FILE, "stderr": FILE}``; each runs in a child forked
+``{"argv": [...], "cwd": DIR, "stdout": FILE, "stderr": FILE}`` (optionally ``"umask": N`` and
+``"fsize": BYTES``, a file-size limit that makes writes past it fail as on a full disk); each
+runs in a child forked
 from this warm process (the simulation stack imported and compiled once), with its own file
 descriptors 1 and 2 and exit status, as ``python -m railmr_mj.apps.cli`` would have: an
 exception escaping ``main`` prints its traceback and exits 1. The reply is ``{"rc": N}``.
@@ -11,6 +13,8 @@ from __future__ import annotations
 
 import json
 import os
+import resource
+import signal
 import sys
 import traceback
 
@@ -21,6 +25,11 @@ def _child(req: dict, main) -> None:
         target = os.open(req[name], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         os.dup2(target, fd)
         os.close(target)
+    if req.get("umask") is not None:
+        os.umask(req["umask"])
+    if req.get("fsize") is not None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes past the limit fail with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (req["fsize"], req["fsize"]))
     sys.argv = ["railmr", *req["argv"]]
     try:
         rc = main(req["argv"])

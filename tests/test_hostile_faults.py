@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import shlex
 import signal
 import subprocess
@@ -27,9 +26,11 @@ CLI = [sys.executable, "-m", "railmr_mj.apps.cli"]
 SHORT = dict(duration=0.3, settle=0.0, engine="analytic")
 
 
-def railmr(*args, cwd=None, preexec=None, timeout=120) -> Proc:
+def railmr(*args, cwd=None, timeout=120) -> Proc:
+    """``railmr args`` in a fresh interpreter: for what a forked child cannot show (signals, pools,
+    start-up); the rest of this file uses the warm server's children (``warm_railmr``)."""
     p = subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, env=env(),
-                       cwd=cwd or ROOT, preexec_fn=preexec, timeout=timeout)
+                       cwd=cwd or ROOT, timeout=timeout)
     return Proc(p.returncode, p.stdout, p.stderr)
 
 
@@ -99,13 +100,10 @@ def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
     _no_temp_files(tmp_path)
 
 
-def test_result_files_are_readable_by_others(tmp_path):
-    def umask():
-        os.umask(0o022)
-
-    assert railmr("run", "--duration", "0.2", "--out", tmp_path / "run", preexec=umask).rc == 0
-    assert railmr("sweep", "--duration", "0.2", "--engine", "analytic", "--workers", "1", "--no-progress",
-                  "--seeds", "1", "--out", tmp_path / "sweep", preexec=umask).rc == 0
+def test_result_files_are_readable_by_others(warm_railmr, tmp_path):
+    assert warm_railmr("run", "--duration", "0.2", "--out", tmp_path / "run", umask=0o022).rc == 0
+    assert warm_railmr("sweep", "--duration", "0.2", "--engine", "analytic", "--workers", "1",
+                       "--no-progress", "--seeds", "1", "--out", tmp_path / "sweep", umask=0o022).rc == 0
     files = [tmp_path / "run" / "summary.json", tmp_path / "run" / "timeseries.npz",
              tmp_path / "sweep" / "results.csv", tmp_path / "sweep" / "results.parquet",
              tmp_path / "sweep" / "sweep.json", *(tmp_path / "sweep").glob("runs/*/summary.json")]
@@ -113,28 +111,23 @@ def test_result_files_are_readable_by_others(tmp_path):
     assert {oct(f.stat().st_mode & 0o777) for f in files} == {oct(0o644)}
 
 
-def _small_disk(limit: int):
-    def pre():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes past the limit fail with EFBIG
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-    return pre
+# A full disk: the forked child's file-size limit (tests/hostile_server.py) fails writes past it.
 
-
-def test_full_disk_run_leaves_nothing_and_names_the_file(tmp_path):
-    proc = railmr("run", "--duration", "4", "--out", tmp_path, preexec=_small_disk(200_000))
+def test_full_disk_run_leaves_nothing_and_names_the_file(warm_railmr, tmp_path):
+    proc = warm_railmr("run", "--duration", "4", "--out", tmp_path, fsize=200_000)
     assert_one_line(proc, 2, str(tmp_path / "timeseries.npz"))
     assert sorted(p.name for p in tmp_path.iterdir()) == [".railmr.lock"]
 
 
-def test_full_disk_sweep_keeps_finished_runs(tmp_path):
-    proc = railmr("sweep", "--duration", "0.2", "--engine", "analytic", "--workers", "1", "--no-progress",
-                  "--seeds", "1-3", "--out", tmp_path, preexec=_small_disk(12_000))
+def test_full_disk_sweep_keeps_finished_runs(warm_railmr, tmp_path):
+    args = ("sweep", "--duration", "0.2", "--engine", "analytic", "--workers", "1", "--no-progress",
+            "--seeds", "1-3", "--out", tmp_path)
+    proc = warm_railmr(*args, fsize=12_000)
     assert_one_line(proc, 2, str(tmp_path))
     _no_temp_files(tmp_path)
     for path in tmp_path.glob("runs/*/*.json"):
         json.loads(path.read_text())  # whatever was written is complete
-    again = railmr("sweep", "--duration", "0.2", "--engine", "analytic", "--workers", "1", "--no-progress",
-                   "--seeds", "1-3", "--out", tmp_path, "--json")
+    again = warm_railmr(*args, "--json")
     assert again.rc == 0, again.err
     assert json.loads(again.out)["missing"] == 0
 
