@@ -1,5 +1,6 @@
 """Faults of the hostile suite (issue 14): interrupted, concurrent, full-disk and stale results,
-signals and replay, with real subprocesses and real signals."""
+signals and replay: signals, pools and start-up in real subprocesses with real signals, the rest
+in processes forked from the warm server (tests/hostile.py)."""
 
 from __future__ import annotations
 
