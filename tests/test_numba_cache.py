@@ -181,3 +181,16 @@ def test_the_rule_sees_the_kernels():
     analytic = importlib.import_module("railmr_mj.sim.engines.analytic")
     step = analytic.advance_steps
     assert isinstance(step, CPUDispatcher) and "KERNEL_NONE" in step.py_func.__code__.co_names
+
+
+def test_the_dask_task_configures_before_it_imports_kernels(tmp_path):
+    """A remote Dask worker unpickles ``dask_task.execute_case`` without railmr's entry points:
+    importing it defines no kernel, and calling it points the cache at railmr's folder first."""
+    code = ("import sys\nimport railmr_mj.apps.dask_task as t\n"
+            "assert 'railmr_mj.model.mr_damper' not in sys.modules\n"
+            "try:\n    t.execute_case({})  # not a case: fails after configuring\n"
+            "except Exception:\n    pass\n"
+            "from railmr_mj.model.mr_damper import spencer_force\n"
+            "print(spencer_force._cache._cache_path)")
+    cache = Path(_python(code, XDG_CACHE_HOME=str(tmp_path)).splitlines()[-1])
+    assert cache.is_relative_to(tmp_path / "railmr" / "numba")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import time
 
-from railmr_mj.apps.sweep_case import execute_case
+from railmr_mj.apps.dask_task import execute_case
 from railmr_mj.apps.sweep_spec import Case
 
 __all__ = ["run_dask", "scheduler_lost", "RECONNECT_WAIT"]
