@@ -3,6 +3,8 @@ the plugin tests/artefacts.py the expensive artefacts every test run computes on
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 
 import pytest
@@ -43,3 +45,13 @@ def warm_railmr(tmp_path_factory):
     runner = Runner(tmp_path_factory.mktemp("warm_railmr"))
     yield runner
     runner.close()
+
+
+@pytest.fixture
+def railmr_cli(warm_railmr):
+    """``railmr args…`` in the working folder (:func:`warm_railmr`), as a
+    ``subprocess.CompletedProcess``: its returncode, stdout and stderr."""
+    def run(*args) -> subprocess.CompletedProcess:
+        proc = warm_railmr(*map(str, args), cwd=os.getcwd())
+        return subprocess.CompletedProcess(args, proc.rc, proc.out, proc.err)
+    return run

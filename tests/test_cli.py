@@ -1,8 +1,6 @@
 """The railmr command line: JSON shapes, exit codes, one-line errors."""
 
 import json
-import os
-import subprocess
 
 import numpy as np
 import pytest
@@ -16,13 +14,9 @@ pytestmark = pytest.mark.slow  # each test runs railmr in a process of its own
 
 
 @pytest.fixture
-def railmr(warm_railmr):
-    """``railmr args…`` in the working folder, forked from the session's warm server
-    (tests/conftest.py): its exit code, stdout and stderr as from a fresh process."""
-    def run(*args) -> subprocess.CompletedProcess:
-        proc = warm_railmr(*map(str, args), cwd=os.getcwd())
-        return subprocess.CompletedProcess(args, proc.rc, proc.out, proc.err)
-    return run
+def railmr(railmr_cli):
+    """``railmr args…`` forked from the session's warm server (tests/conftest.py)."""
+    return railmr_cli
 
 
 def test_matrices_json_equals_the_model(railmr):

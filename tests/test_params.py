@@ -1,7 +1,5 @@
 """Parameter loading: the paper's values, overrides, and clear rejection of bad files."""
 
-import subprocess
-import sys
 
 import pytest
 
@@ -68,10 +66,9 @@ def test_missing_file():
 
 
 @pytest.mark.slow
-def test_cli_rejects_bad_file_with_exit_2_and_one_line(tmp_path):
+def test_cli_rejects_bad_file_with_exit_2_and_one_line(railmr_cli, tmp_path):
     path = write(tmp_path, "[vehicle]\nksz = -2.9e5\n")
-    proc = subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", "modes", "--params", str(path)],
-                          capture_output=True, text=True)
+    proc = railmr_cli("modes", "--params", path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "ksz must be > 0" in lines[0] and "Traceback" not in proc.stderr

@@ -1,8 +1,6 @@
 """Cross-validation of the engines (railmr validate): every check, paper and changed vehicle."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -67,10 +65,9 @@ def test_eigenvalue_matching_and_nan_fails():
 
 
 @pytest.mark.slow
-def test_cli_json_and_exit_code():
-    proc = subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", "validate", "--json", "--duration", "2"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+def test_cli_json_and_exit_code(warm_railmr):
+    proc = warm_railmr("validate", "--json", "--duration", "2")
+    assert proc.rc == 0, proc.err
+    out = json.loads(proc.out)
     assert out["passed"] is True
     assert {"name", "value", "tolerance", "passed"} <= set(out["checks"][0])

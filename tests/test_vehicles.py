@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -42,9 +40,10 @@ def man():
     return load_params(vehicle="manchester")
 
 
-def railmr(*args):
-    return subprocess.run([sys.executable, "-m", "railmr_mj.apps.cli", *args],
-                          capture_output=True, text=True)
+@pytest.fixture
+def railmr(railmr_cli):
+    """``railmr args…`` forked from the session's warm server (tests/conftest.py)."""
+    return railmr_cli
 
 
 def _undamped_hz(M: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -146,7 +145,7 @@ def test_the_vehicles_differ_where_their_data_differ(man):
 # --- errors ---------------------------------------------------------------------------------
 
 @pytest.mark.slow
-def test_unknown_vehicle_is_a_one_line_did_you_mean():
+def test_unknown_vehicle_is_a_one_line_did_you_mean(railmr):
     with pytest.raises(ParamsError, match=r"unknown vehicle 'manchster'; did you mean 'manchester'\?"):
         load_params(vehicle="manchster")
     with pytest.raises(ValueError, match="did you mean 'manchester'"):
@@ -174,7 +173,7 @@ def test_a_vehicle_file_refuses_other_sections_and_missing_files(tmp_path):
 # --- a FILE, and the layering with --params -------------------------------------------------
 
 @pytest.mark.slow
-def test_a_vehicle_file_works_and_params_override_it(tmp_path):
+def test_a_vehicle_file_works_and_params_override_it(railmr, tmp_path):
     f = tmp_path / "heavy.toml"
     f.write_text("[vehicle]\nmc = 4.5e4\nksz = 3.0e5\n")
     p = load_params(vehicle=str(f))
@@ -219,7 +218,7 @@ def test_runspec_replay_and_sweep_carry_the_vehicle(tmp_path):
 
 
 @pytest.mark.slow
-def test_run_manchester_gives_finite_results():
+def test_run_manchester_gives_finite_results(railmr):
     proc = railmr("run", "--vehicle", "manchester", "--mode", "passive", "--duration", "3",
                   "--json")
     assert proc.returncode == 0, proc.stderr
@@ -231,7 +230,7 @@ def test_run_manchester_gives_finite_results():
 
 
 @pytest.mark.slow
-def test_modes_command_names_the_vehicle():
+def test_modes_command_names_the_vehicle(railmr):
     proc = railmr("modes", "--vehicle", "manchester")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("Modes of the passive manchester vehicle")
