@@ -400,7 +400,7 @@ def test_both_engines_run_a_flexible_car_body_alike(mode):
 def test_a_stiff_beam_runs_as_the_rigid_car_body():
     rigid = run(default_params(), f0=3.0).metrics(0.5)
     stiff = run(example(EI=1e15), f0=3.0)
-    for key in ("vertical", "pitch", "fr", "rl", "comfort.car.wb_rms", "damper_force"):
+    for key in ("vertical", "pitch", "fr", "rl", "comfort_car_wb_rms", "damper_force"):
         assert stiff.metrics(0.5)[key] == pytest.approx(rigid[key], rel=1e-5), key
     assert rigid.keys() <= stiff.metrics(0.5).keys()
 

@@ -209,7 +209,7 @@ def _comfort_metrics(result, t_start: float) -> dict[str, float]:
 
 
 def floor_metrics(result, t_start: float = 0.0) -> dict[str, float]:
-    """The indices at :data:`FLOOR_LOCATIONS` as metrics (``comfort.floor_centre.wb_rms``, …),
+    """The indices at :data:`FLOOR_LOCATIONS` as metrics (``comfort_floor_centre_wb_rms``, …),
     from ``result.floor``; empty for a rigid car body (``floor`` None)."""
     if result.floor is None:
         return {}

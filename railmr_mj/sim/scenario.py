@@ -275,7 +275,7 @@ class Result:
     def metrics(self, t_start: float = 0.0) -> dict[str, float]:
         """Every registered metric from t_start (s), in its unit (``metric_units()``); with a
         flexible car body also the comfort indices at its floor positions
-        (``comfort.floor_<position>.<index>``, :func:`railmr_mj.analysis.comfort.floor_metrics`)."""
+        (``comfort_floor_<position>_<index>``, :func:`railmr_mj.analysis.comfort.floor_metrics`)."""
         values = evaluate(self, t_start)
         if self.floor is not None:
             values.update(importlib.import_module(FLOOR_METRICS).floor_metrics(self, t_start))
