@@ -13,6 +13,7 @@ design model, and compiled against Python control.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -21,6 +22,7 @@ import scipy.linalg as sl
 
 from railmr_mj.analysis.comfort import FLOOR_LOCATIONS, comfort_block
 from railmr_mj.analysis.metrics import mean_damper_power
+from railmr_mj.apps import cli
 from railmr_mj.model import analytic, beam
 from railmr_mj.model.params import ParamsError, default_params, load_params
 from railmr_mj.model.track import RailProfile, wheelset_offsets
@@ -461,3 +463,14 @@ def test_compiled_and_python_control_agree_bit_for_bit_on_a_flexible_body(engine
     np.testing.assert_array_equal(compiled.force, python.force)
     np.testing.assert_array_equal(compiled.q, python.q)
     assert np.abs(compiled.force).max() > 100  # N: the law acts
+
+
+def test_railmr_run_prints_and_records_a_flexible_car_body(tmp_path, capsys):
+    """The command line on the shipped example: the floor positions in the comfort table, and a
+    Rerun recording (its 3D scene draws the centre section's nine coordinates)."""
+    example = Path(__file__).resolve().parents[1] / "examples" / "flexible_car_body.toml"
+    rrd = tmp_path / "flex.rrd"
+    assert cli.main(["run", "--params", str(example), "--duration", "0.6", "--settle", "0.2",
+                     "--rerun", str(rrd)]) == 0
+    out = capsys.readouterr().out
+    assert all(f"  {loc} " in out for loc in FLOOR_LOCATIONS) and rrd.stat().st_size > 0

@@ -165,7 +165,7 @@ def _print_run(spec: RunSpec, res: Result, params: Params, report: dict, profile
           f"({spec.engine} engine, {res.wall_time:.2f} s wall); metrics from t = {spec.t_start:g} s:")
     units = report["units"]
     for key, value in report["metrics"].items():
-        if METRICS[key].group != "comfort":
+        if key in METRICS and METRICS[key].group != "comfort":  # the floor's are comfort too
             print(f"  {key:<18} {value:11.4e} {units[key]}")
     print(comfort_table(report["comfort"], report["comfort_notes"]))
 

@@ -141,7 +141,10 @@ def _check(result: Result) -> int:
               "force": 4, "force_desired": 4, "voltage_command": 4, "voltage": 4, "rails": 8}
     for name, cols in shapes.items():
         shape = np.shape(getattr(result, name))
-        if shape != (n, cols):
+        # A flexible car body's q carries its bending coordinates after the nine (Result.q):
+        # the 3D scene draws the nine (the centre section's motion), not the bending yet.
+        wide = name == "q" and len(shape) == 2 and shape[1] > cols
+        if shape != (n, cols) and not (wide and shape[0] == n):
             raise ValueError(f"Result.{name} has shape {shape}, expected ({n}, {cols})")
     return n
 
