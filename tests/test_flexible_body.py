@@ -474,3 +474,5 @@ def test_railmr_run_prints_and_records_a_flexible_car_body(tmp_path, capsys):
                      "--rerun", str(rrd)]) == 0
     out = capsys.readouterr().out
     assert all(f"  {loc} " in out for loc in FLOOR_LOCATIONS) and rrd.stat().st_size > 0
+    assert cli.main(["validate", "--params", str(example)]) == 2  # its checks are the rigid model's
+    assert "modes = 0" in capsys.readouterr().err

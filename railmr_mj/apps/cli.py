@@ -301,6 +301,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
         raise UsageError(f"--duration must be > 0 s, got {args.duration}")
     level = args.level
     params = _params(args)
+    if params.flexible_car_body.modes > 0:  # validate's checks are of the rigid 9-DOF model
+        raise UsageError("validate checks the rigid car body (modes = 0); for a flexible one, "
+                         "the two engines' checks and their measured errors are in docs/model.md §9")
     # Both engines' runs are held at once, at the validation's step.
     bounds.check_rate_and_size(params.vehicle.V, VALIDATE_DT, 2 * args.duration,
                                bounds.shortest_wavelength("fra6", params), True)
