@@ -100,6 +100,7 @@ def test_the_full_run_is_the_tours_defaults(monkeypatch):
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::railmr_mj.sim.bounds.SettleWarning")  # short on purpose
 def test_the_tour_gives_the_notebooks_numbers(tmp_path, monkeypatch, capsys):
     notebook, tour = tmp_path / "notebook", tmp_path / "tour"
     notebook.mkdir()
