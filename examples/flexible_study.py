@@ -286,7 +286,7 @@ def _print(runs: pd.DataFrame, table: pd.DataFrame) -> None:
     print(shown[["damper", "car", "mode", "seeds", *METRICS]].to_string(index=False))
     print("\nbest viscous csz (kN·s/m): " + ", ".join(
         f"{d} {c} {1e-3 * v:.3g}" for (d, c), v in table.groupby(["damper", "car"], sort=False)["best_csz"].first().items()))
-    for metric in ("wb_centre", "wb_ends"):
+    for metric in METRICS:
         print(f"\nranking by {metric} (most comfortable first; ≈ within {100 * TIE:g} %)")
         print(rankings(table, metric).to_string(index=False))
 
