@@ -41,6 +41,7 @@ from railmr_mj import numba_cache  # noqa: E402
 numba_cache.configure()  # before a module with kernels is imported directly (railmr_mj/numba_cache.py)
 
 from controllers.registry import MODES  # noqa: E402
+from railmr_mj.apps.compare_report import figure_style  # noqa: E402
 
 # --- The study's parameters -----------------------------------------------------------------
 F1_HZ = (6.0, 8.0, 10.0, 12.0, 14.0)  # first free–free bending frequencies, Hz
@@ -63,12 +64,8 @@ FIGURE = Path("docs/figures/flexible_study.png")
 
 RIGID = "rigid"
 PASSIVE_BEST = "passive-best"
-# The registry gives each law its colour and line style; the markers are this figure's own
-# (clipped-optimal and semiactive-comfort share tab:green in the registry).
-MARKERS = {"passive": "o", "passive-on": "v", PASSIVE_BEST: "s", "skyhook": "^",
-           "clipped-optimal": "D", "semiactive-comfort": "P"}
 TIE = 0.01  # two laws within 1 % of each other are not ranked apart (the seeds' spread is 2–8 %)
-PASSIVE_BEST_STYLE = {"color": "black", "label": "Passive, best viscous csz"}
+PASSIVE_BEST_LABEL = "Passive, best viscous csz"
 DODGE_HZ = 0.08  # the laws' markers side by side at each f1
 METRICS = ("wb_centre", "wb_ends", "wz_centre", "wz_ends")
 TITLES = {"wb_centre": "Wb RMS, car centre (10⁻³ m/s²)", "wb_ends": "Wb RMS, worse end (10⁻³ m/s²)",
@@ -183,7 +180,7 @@ def run_study(out: Path = OUT, f1s: tuple[float, ...] = F1_HZ, seeds: str = SEED
         for f1 in (None, *f1s):
             params = write_params(out / "params", f1)
             folder = out / f"{damper}-{car_label(f1)}"
-            df = rm.compare(list(laws), folder, speeds=[SPEED_KMH], tracks=[TRACK], levels=[LEVEL],
+            df = rm.compare(list(laws), folder, speed_kmh=[SPEED_KMH], tracks=[TRACK], levels=[LEVEL],
                             seeds=seeds, duration=duration, engine=ENGINE, params=str(params),
                             damper=damper, workers=workers, progress=progress)
             frames.append(tidy(df, folder, damper, f1).assign(best_csz=passive_best_csz(folder)))
@@ -233,9 +230,11 @@ def rankings(table: pd.DataFrame, metric: str = "wb_centre", tie: float = TIE) -
 
 
 def _style(mode: str) -> dict:
-    base = PASSIVE_BEST_STYLE if mode == PASSIVE_BEST else {"color": MODES[mode].style["color"],
-                                                            "label": MODES[mode].label}
-    return {**base, "marker": MARKERS.get(mode, "o")}
+    """The law's colour and marker as in ``railmr compare``'s figures (the registry's, and
+    compare's own for ``passive-best``), and its legend label."""
+    st = figure_style(mode)
+    return {"color": st.color, "marker": st.marker,
+            "label": PASSIVE_BEST_LABEL if mode == PASSIVE_BEST else MODES[mode].label}
 
 
 def draw(table: pd.DataFrame, path: Path = FIGURE, title: str = "") -> None:

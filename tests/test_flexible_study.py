@@ -20,8 +20,9 @@ import railmr_mj as rm
 SCRIPT = Path(__file__).resolve().parent.parent / "examples" / "flexible_study.py"
 # Three comparisons of 1 s runs: 12-13 s CPU on the loaded 2-core machine (2026-12-21), about
 # 40 % of it compare's own figures and 40 % its best-passive searches (32 runs each), neither
-# of which the public API skips; hence slow.
-pytestmark = pytest.mark.slow
+# of which the public API skips; hence slow. The 1 s runs are shorter than twice the settle
+# time, which railmr warns about (the metrics start at half the run): expected here.
+pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::railmr_mj.sim.bounds.SettleWarning")]
 
 
 @pytest.fixture(scope="module")
@@ -67,9 +68,9 @@ def test_rigid_reference_is_a_modes_0_run(runs):
                       engine="analytic")
     m = rm.simulate(spec).metrics(t_start=spec.t_start)
     rigid = runs[(runs["car"] == "rigid") & (runs["mode"] == "skyhook")].iloc[0]
-    assert rigid["wb_centre"] == m["comfort.car.wb_rms"]
-    assert rigid["wz_centre"] == m["comfort.car.sperling_wz"]
-    assert rigid["wb_leading"] == np.mean([m["comfort.fl.wb_rms"], m["comfort.fr.wb_rms"]])
+    assert rigid["wb_centre"] == m["comfort_car_wb_rms"]
+    assert rigid["wz_centre"] == m["comfort_car_sperling_wz"]
+    assert rigid["wb_leading"] == np.mean([m["comfort_fl_wb_rms"], m["comfort_fr_wb_rms"]])
     assert rigid["wb_ends"] == max(rigid["wb_leading"], rigid["wb_trailing"])
 
 
