@@ -15,8 +15,9 @@ Comfort is read at the car centre and at the ends, over the bogie centres (EN 12
 positions, each run's ``summary.json`` comfort block, ``floor_leading`` / ``floor_centre`` /
 ``floor_trailing``). A rigid car body has no floor block: its centre is ``car`` (the same point)
 and its ends are the mean of the two passenger points above each bogie (``fl``/``fr``,
-``rl``/``rr``, at ±xd = ±l, which differ from the floor point only by the roll, a second-order
-difference in an RMS). "Ends" is the worse end of each run.
+``rl``/``rr``, at ±xd = ±l, which differ from the floor point only by the roll: on the study's
+flexible runs that mean is 0.01–0.38 % above the floor point's Wb RMS). "Ends" is the worse end
+of each run. The results tables (``results.csv``) have no floor columns, hence ``summary.json``.
 
 Resumable: a second call reuses the finished runs and the best-passive searches.
 """
