@@ -14,18 +14,19 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 reproduce: $(STAMP)
-	@echo "railmr reproduce: about 60 s on 2 cores (measured), plus about 60 s compiling the kernels on the first run after install"
+	@echo "railmr reproduce: about 60 s on 2 cores (measured; a fresh install first spends about 60 s compiling the kernels, railmr compile)"
 	$(VENV)/bin/railmr reproduce --out out/reproduction
 
 # Test tiers (markers registered in pyproject.toml). `test` runs every test, the README's and
 # CI's command (.ci/run); `test-fast` skips the ones marked `slow` (whole reproductions and
 # validations, real subprocesses and signals, process pools, Dask clusters, long damper loops)
-# for the edit-test loop. Both run on every core (pytest-xdist) and print the 15 slowest tests.
+# for the edit-test loop. Both run on every core (pytest-xdist; worksteal: an idle worker takes
+# tests from a busy one, measured 226 s against 251 s with the default) and print the 15 slowest.
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n auto --durations=15
+	$(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15
 
 test-fast: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n auto --durations=15 -m "not slow"
+	$(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15 -m "not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_engines.py --engines analytic,mujoco
