@@ -10,6 +10,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e '.[test]'
+	$(VENV)/bin/python -m compileall -q railmr_mj controllers  # bytecode, as pip writes for a wheel
 	$(VENV)/bin/railmr compile  # numba's kernels, once per install (~60 s), not on the first run
 	touch $(STAMP)
 
