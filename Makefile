@@ -11,11 +11,11 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e '.[test]'
 	$(VENV)/bin/python -m compileall -q railmr_mj controllers  # bytecode, as pip writes for a wheel
-	$(VENV)/bin/railmr compile  # numba's kernels, once per install (~60 s), not on the first run
+	$(VENV)/bin/railmr compile  # numba's kernels, once per install (~80 s), not on the first run
 	touch $(STAMP)
 
 reproduce: $(STAMP)
-	@echo "railmr reproduce: about 60 s on 2 cores (measured; a fresh install first spends about 60 s compiling the kernels, railmr compile)"
+	@echo "railmr reproduce: about 60 s on 2 cores (measured; a fresh install first spends about 80 s compiling the kernels, railmr compile)"
 	$(VENV)/bin/railmr reproduce --out out/reproduction
 
 # Test tiers (markers registered in pyproject.toml). `test` runs every test, the README's and

@@ -23,8 +23,9 @@ pytest_plugins = ("artefacts",)
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_sessionstart(session: pytest.Session) -> None:
-    """On a cold cache, compile every kernel once, on both cores, before pytest-xdist starts its
-    workers: otherwise each worker compiles all of them itself (about a minute each)."""
+    """On a cold cache, compile every kernel once before pytest-xdist starts its workers:
+    otherwise each worker compiles all of them itself (about a minute each), and two writers of
+    one kernel's cache index can lose each other's entries (railmr_mj/apps/precompile.py)."""
     if hasattr(session.config, "workerinput") or numba_cache.is_warm():
         return  # a worker (the controller did it), or nothing to do
     print(f"\n{precompile.NOTICE}", file=sys.stderr, flush=True)

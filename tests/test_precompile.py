@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from controllers.registry import MODES
@@ -10,16 +11,27 @@ from railmr_mj.apps import cli, precompile
 from railmr_mj.sim.engines import ENGINES
 
 
-def test_warm_runs_cover_every_mode_on_every_engine_and_the_port_and_batch_paths():
+def test_warm_runs_cover_every_mode_on_every_engine_and_the_other_paths():
     runs = precompile.warm_runs(list(MODES), list(ENGINES))
-    plain = {(r.engine, r.mode) for r in runs if not (r.port or r.batch)}
+    plain = {(r.engine, r.mode) for r in runs if r.path == "compiled"}
     assert plain == {(e, m) for e in ENGINES for m in MODES}
-    assert len(runs) == len(set(runs))
+    assert len(runs) == len(set(runs)) and {r.path for r in runs} == set(precompile.PATHS)
     controlled = {m for m, entry in MODES.items() if entry.factory is not None}
-    assert {r.mode for r in runs if r.port} == controlled and "passive" not in controlled
-    assert [r for r in runs if r.batch] == [precompile.WarmRun("analytic", "passive", batch=True)]
-    # The two slowest families go first, on different processes: not one after the other.
+    for path in ("port", "python"):
+        assert {r.mode for r in runs if r.path == path} == controlled and "passive" not in controlled
+    assert [r for r in runs if r.path == "batch"] == [precompile.WarmRun("analytic", "passive", "batch")]
+    # With several jobs, the two slowest families go first, on different processes.
     assert [r.mode for r in runs[:2]] == ["semiactive", "skyhook"]
+
+
+@pytest.mark.parametrize("path", precompile.PATHS)
+def test_a_warm_run_runs_on_its_engine_along_its_path(path):
+    """(A warm run that silently ran the analytic engine left the MuJoCo kernels to the tests.)"""
+    engine = "analytic" if path == "batch" else "mujoco"
+    run = precompile.WarmRun(engine, "passive" if path == "batch" else "skyhook", path)
+    results = precompile.warm_results(run)
+    assert len(results) == (2 if path == "batch" else 1)
+    assert all(r.engine == engine and np.isfinite(r.q).all() for r in results)
 
 
 def test_warm_marker_names_the_sources_modification_times(tmp_path, monkeypatch):

@@ -320,7 +320,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         print(f"railmr: kernels already compiled in {numba_cache.configure()}")
         return 0
     print(f"railmr: compiling kernels into {numba_cache.configure()}, once per install "
-          "(~60 s on 2 cores)", file=sys.stderr, flush=True)
+          "(~80 s)", file=sys.stderr, flush=True)
     seconds = precompile.compile_kernels(
         args.jobs, progress=lambda line: print(f"  {line}", file=sys.stderr, flush=True),
         force=True)
@@ -413,7 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "that the first real run does not spend about a minute compiling "
                                    "(make runs it after installing). Skipped when already done.")
     p.add_argument("--jobs", type=int, default=None,
-                   help="processes compiling at once (default: up to 2)")
+                   help="processes compiling at once (default 1: numba's cache index takes one "
+                        "writer at a time)")
     p.add_argument("--force", action="store_true", help="compile even if the cache is warm")
     p.set_defaults(func=cmd_compile)
     return parser
