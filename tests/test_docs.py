@@ -13,12 +13,12 @@ import importlib.metadata
 import importlib.util
 import re
 import runpy
-import shlex
 import tomllib
 from dataclasses import fields
 from pathlib import Path
 
 import pytest
+from doc_blocks import code_blocks, railmr_commands
 
 import railmr_mj
 from railmr_mj import _version
@@ -41,10 +41,6 @@ def _generator():
 ref = _generator()
 
 
-def _blocks(text: str, lang: str) -> list[str]:
-    return re.findall(rf"^```{lang}\n(.*?)^```", text, flags=re.M | re.S)
-
-
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
     return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
 
@@ -54,7 +50,7 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
 def test_readme_is_a_front_page():
     text = README.read_text(encoding="utf-8")
     assert len(text.splitlines()) <= 200
-    first = _blocks(text, "sh")[0].splitlines()
+    first = code_blocks(text, "sh")[0].splitlines()
     assert [line.split("#")[0].strip() for line in first[:2]] == ["make reproduce", "make test"]
     makefile = (ROOT / "Makefile").read_text()
     for target in ("reproduce", "test", "docs", "lint"):
@@ -63,22 +59,10 @@ def test_readme_is_a_front_page():
     assert "CITATION.cff" in text and "10.1177/1045389X03014003004" in text
 
 
-def _railmr_commands(text: str) -> list[list[str]]:
-    """Every ``railmr …`` command of the sh blocks of a page, as argv (continuations joined)."""
-    out = []
-    for block in _blocks(text, "sh"):
-        for line in block.replace("\\\n", " ").splitlines():
-            for part in line.split("#")[0].split("&&"):
-                argv = shlex.split(part)
-                if argv and argv[0].endswith("railmr"):
-                    out.append(argv[1:])
-    return out
-
-
 @pytest.mark.parametrize("page", ["README.md", "docs/tutorial.md"])
 def test_documented_commands_parse(page):
     """The tour's and the tutorial's commands are valid railmr command lines."""
-    commands = _railmr_commands((ROOT / page).read_text(encoding="utf-8"))
+    commands = railmr_commands((ROOT / page).read_text(encoding="utf-8"))
     assert len(commands) >= 3
     parser = build_parser()
     for argv in commands:
@@ -89,7 +73,7 @@ def test_documented_commands_parse(page):
 
 
 def test_readme_python_snippet_runs(tmp_path, monkeypatch, capsys):
-    (snippet,) = _blocks(README.read_text(encoding="utf-8"), "python")
+    (snippet,) = code_blocks(README.read_text(encoding="utf-8"), "python")
     script = tmp_path / "snippet.py"
     script.write_text(snippet)
     monkeypatch.chdir(tmp_path)  # it writes nothing; if it did, not into the repository
@@ -102,8 +86,8 @@ def test_readme_python_snippet_runs(tmp_path, monkeypatch, capsys):
 
 def test_documented_parameter_files_load(tmp_path):
     """The TOML examples of the parameter reference and the tutorial are valid --params files."""
-    examples = _blocks(ref.parameters_markdown(), "toml")
-    examples += _blocks((DOCS / "tutorial.md").read_text(encoding="utf-8"), "toml")
+    examples = code_blocks(ref.parameters_markdown(), "toml")
+    examples += code_blocks((DOCS / "tutorial.md").read_text(encoding="utf-8"), "toml")
     assert len(examples) >= 2
     default = load_params()
     for i, text in enumerate(examples):
@@ -113,7 +97,7 @@ def test_documented_parameter_files_load(tmp_path):
 
 
 def test_tutorial_python_api_snippet_runs(capsys):
-    block = next(b for b in _blocks((DOCS / "tutorial.md").read_text(encoding="utf-8"), "python")
+    block = next(b for b in code_blocks((DOCS / "tutorial.md").read_text(encoding="utf-8"), "python")
                  if "import railmr_mj" in b)
     namespace: dict = {}
     exec(compile(block, "tutorial.md", "exec"), namespace)

@@ -17,12 +17,12 @@ import math
 import os
 import re
 import runpy
-import shlex
 import shutil
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from doc_blocks import code_blocks, railmr_commands
 
 from railmr_mj import defaults
 from railmr_mj.apps import cli
@@ -49,14 +49,8 @@ def tour_commands() -> list[list[str]]:
     """The railmr commands of the README's tour section, as argv after ``railmr``."""
     text = README.read_text(encoding="utf-8")
     section = text.split("\n## A three-command tour\n", 1)[1].split("\n## ", 1)[0]
-    (block,) = re.findall(r"^```sh\n(.*?)^```", section, flags=re.M | re.S)
-    commands = []
-    for line in block.replace("\\\n", " ").splitlines():
-        for part in line.split("#")[0].split("&&"):
-            argv = shlex.split(part)
-            if argv and argv[0].endswith("railmr"):
-                commands.append(argv[1:])
-    return commands
+    assert len(code_blocks(section, "sh")) == 1
+    return railmr_commands(section)
 
 
 def _short(argv: list[str]) -> list[str]:
