@@ -86,7 +86,7 @@ def test_stepping_control_from_python_equals_the_named_call(mode):
     rng = np.random.default_rng(2)
     rec = (rng.normal(0.0, 800.0, (T + 1, 4)), rng.normal(0.0, 1e-3, (T + 1, 18)),
            rng.normal(0.0, 0.5, (T + 1, 30)))
-    sensors = (np.arange(3, 12, dtype=np.int64), np.where(np.arange(9) % 2 == 0, 1.0, -1.0))
+    sensors = stepping.sensor_bundle(np.arange(3, 12), np.where(np.arange(9) % 2 == 0, 1.0, -1.0))
     law = stepping.law(crossed, sensors)
     assert law.every == named.every and law.v is crossed.law.v
     for k in range(T):

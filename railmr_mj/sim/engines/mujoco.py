@@ -203,9 +203,7 @@ def _law_bundles(port: ControlPort, lay: Layout) -> stepping.Law | None:
     cc = port.compiled_loop()
     if cc is None:
         return None
-    sensors = (np.ascontiguousarray(lay.vehicle_acc_sensors, dtype=np.int64),
-               np.ascontiguousarray(lay.vehicle_acc_signs, dtype=float))
-    return stepping.law(cc, sensors)
+    return stepping.law(cc, stepping.sensor_bundle(lay.vehicle_acc_sensors, lay.vehicle_acc_signs))
 
 
 def _not_finite(t: float, bar) -> None:

@@ -48,7 +48,7 @@ from railmr_mj.sim.devices import kernel_advance, kernel_force
 from railmr_mj.sim.mujoco import diagnostics
 
 __all__ = ["Actuate", "Finish", "Loop", "Law", "law", "rails", "tendons", "device", "apply", "actuate",
-           "finish", "control", "steps", "step_with", "RK4", "EULER", "IMPLICIT"]
+           "finish", "control", "sensor_bundle", "steps", "step_with", "RK4", "EULER", "IMPLICIT"]
 
 RK4, EULER, IMPLICIT = 0, 1, 2  # integrator codes
 
@@ -113,7 +113,7 @@ class Law(NamedTuple):
 
     control: Callable  # control(k, n_steps, rec, cc, sensors), cc the plain tree below
     cc: tuple  # the control step's NamedTuples as plain tuples (the same arrays)
-    sensors: tuple  # (acceleration sensor indices (int64), their signs)
+    sensors: tuple  # sensor_bundle(): sensor indices, signs and the control step's buffers
     every: int  # engine steps per control step
     v: np.ndarray  # (4,) the voltages the control step writes in place (V)
 
@@ -184,18 +184,30 @@ def control(k, n_steps, rec, cc, sensors):  # pragma: no cover (compiled)
     """After step k, a control step (k a multiple of ``cc.every``, not the last step): the
     compiled control step ``cc`` (``railmr_mj/sim/control_step.py``: law, saturation, records)
     on the sensors at t_k; its voltages ``cc.law.v`` act from step k + 1. ``rec`` = (U, X,
-    sens) records; ``sensors`` = (acceleration sensor indices, their signs). Returns False when
-    the law's input was not finite."""
+    sens) records; ``sensors`` = :func:`sensor_bundle`. Returns False when the law's input was
+    not finite."""
     if k >= n_steps or k % cc.every != 0:
         return True
-    acc_i, acc_sign = sensors
+    acc_i, acc_sign, y, x9 = sensors
     U, X, sens = rec
-    y = np.empty(acc_i.size)
     for i in range(acc_i.size):
         y[i] = acc_sign[i] * sens[k, acc_i[i]]
     n = X.shape[1] // 2  # 9, or 9 + the chain's hinges: the law sees the nine (the centre's)
-    x = X[k] if n == 9 else np.concatenate((X[k, :9], X[k, n:n + 9]))
-    return control_step(cc, k, y, U[k], x)
+    if n == 9:
+        return control_step(cc, k, y, U[k], X[k])
+    x9[:9] = X[k, :9]
+    x9[9:] = X[k, n:n + 9]
+    return control_step(cc, k, y, U[k], x9)
+
+
+def sensor_bundle(indices: np.ndarray, signs: np.ndarray) -> tuple:
+    """The ``sensors`` of :func:`control`: the acceleration sensors' sensordata indices and signs
+    (q̈ = signs · sensordata[indices]), and the buffers it fills at every control step (the
+    measured accelerations; the nine centre coordinates of a flexible body's state), allocated
+    once per run."""
+    indices = np.ascontiguousarray(indices, dtype=np.int64)
+    return (indices, np.ascontiguousarray(signs, dtype=float), np.empty(indices.size),
+            np.empty(18))
 
 
 @functools.cache
