@@ -14,10 +14,12 @@ import sys
 import time
 from pathlib import Path
 
+from controllers.lqg_design import DESIGN_MODELS
 from controllers.registry import MODES
 from railmr_mj import defaults
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.atomic_io import quiet_rerun
+from railmr_mj.apps.compare_entry import SEPARATOR, entity_name, mode_of, model_based_laws
 from railmr_mj.apps.compare_report import compare_markdown, write_figures
 from railmr_mj.apps.compare_robustness import PERTURBATIONS, degradation, robust_laws, robustness_cases
 from railmr_mj.apps.compare_spec import (
@@ -26,6 +28,7 @@ from railmr_mj.apps.compare_spec import (
     CompareSpec,
     case_record,
     compare_cases,
+    nominal_cases,
     settle_study,
 )
 from railmr_mj.apps.compare_summary import CompareSummary, is_law, summarize
@@ -46,7 +49,13 @@ __all__ = ["add_arguments", "cmd_compare", "run_compare", "compare_json"]
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", required=True, action="append", metavar="A,B,…",
                    help=f"any of {', '.join(MODES)}, {PASSIVE_BEST} (railmr run --help describes "
-                   f"them); passive-on and {PASSIVE_BEST} are always added")
+                   f"them); passive-on and {PASSIVE_BEST} are always added. A model-based law "
+                   f"({', '.join(model_based_laws())}) may carry its design model, "
+                   f"LAW{SEPARATOR}{'|'.join(DESIGN_MODELS)}: its own row, the law designed on that "
+                   "model (without it: --design-model's), so that one study asks which design is "
+                   "better; on a flexible car body, e.g. --params examples/flexible_car_body.toml "
+                   f"--controllers semiactive-comfort,semiactive-comfort{SEPARATOR}flexible "
+                   "(docs/controllers.md)")
     add_speeds(p)
     p.add_argument("--tracks", action="append", metavar="NAME[,NAME…]", help="default fra6")
     p.add_argument("--levels", action="append", metavar="X[,X…]",
@@ -63,12 +72,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="unit of the CSV tracks' columns (default m)")
     add_damper(p)
     add_vehicle(p)
-    add_design_model(p)
+    add_design_model(p, note=f"; a --controllers entry LAW{SEPARATOR}MODEL names its own")
     p.add_argument("--robustness", action="store_true",
                    help="rerun the best three laws and passive-on under perturbations")
     p.add_argument("--out", default="compare-out", metavar="DIR", help="output directory")
     p.add_argument("--rerun", metavar="DIR", help="write one Rerun comparison recording per operating "
-                   "point (first seed): the best semiactive law, Passive On and the best passive damper")
+                   "point (first seed): the best semiactive law (and its rows on other design models), "
+                   "Passive On and the best passive damper")
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", dest="dask_scheduler", help="'local' or a scheduler address")
     add_existing(p, "the same settings, more speeds, tracks, levels, seeds or controllers: the "
@@ -76,7 +86,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print compare.json's summary as JSON")
     add_export(p, "the results table as results.FMT (the best passive damper's rows have mode "
-               "passive-best): results.csv and results.parquet are always written, mat adds results.mat")
+               f"passive-best, a law's on another design model LAW{SEPARATOR}MODEL): results.csv and "
+               "results.parquet are always written, mat adds results.mat")
 
 
 def spec_from_args(args: argparse.Namespace) -> CompareSpec:
@@ -106,6 +117,7 @@ def run_compare(spec: CompareSpec, out: str | Path, workers: int | None = None,
     """
     if existing not in EXISTING:
         raise SweepError(unknown_name("existing", existing, EXISTING))
+    nominal_cases(spec)  # a design model the car body cannot have fails before any file is written
     with folder_lock(out):
         return _run_compare(settle_study(spec, Path(out), existing), Path(out), workers,
                             dask_scheduler, progress, log)
@@ -117,8 +129,9 @@ def _run_compare(spec: CompareSpec, out: Path, workers: int | None, dask_schedul
     atomic_io.write_text(out / "compare_spec.json", json.dumps(spec.to_dict(), indent=2) + "\n")
     cases, best = compare_cases(spec, out, log)
     # The best passive damper runs the registered mode "passive"; its table rows are labelled
-    # passive-best, so that grouping by mode never mixes it with the paper's Passive.
-    labels = {c.case.run_id: PASSIVE_BEST for c in cases if c.controller == PASSIVE_BEST}
+    # passive-best, so that grouping by mode never mixes it with the paper's Passive. A row
+    # MODE@MODEL's are labelled so too: never mixed with its law on the study's design model.
+    labels = {c.case.run_id: c.controller for c in cases if c.controller != c.case.mode}
     report = run_cases([c.case for c in cases], out, workers, dask_scheduler, progress, labels=labels)
     summary = summarize(cases, report.rows)
     robust = None
@@ -157,15 +170,15 @@ def record_comparisons(spec: CompareSpec, summary: CompareSummary, out: str | Pa
     cases, _ = compare_cases(spec, Path(out), log=lambda *a: None)
     seed, paths = spec.grid.seeds[0], []
     for r in summary.rankings:
-        laws = [row.controller for row in r.rows if is_law(row.controller)][:1]
-        chosen = laws + ["passive-on", PASSIVE_BEST]
+        chosen = recorded_rows(r)
         picked = {c.controller: c.case for c in cases if c.perturbation == NOMINAL
                   and c.condition == r.condition and c.case.seed == seed and c.controller in chosen}
         results = {}
         for name in chosen:
             spec_run = picked[name].runspec()
-            results[name] = simulate(spec_run.scenario(), engine=spec_run.engine)
-            results[name].spec = spec_run  # its level sets the 3D exaggeration (recording.py)
+            key = entity_name(name)  # a row MODE@MODEL: MODE.MODEL, a plain entity name
+            results[key] = simulate(spec_run.scenario(), engine=spec_run.engine)
+            results[key].spec = spec_run  # its level sets the 3D exaggeration (recording.py)
         params = picked["passive-on"].runspec().load_params()
         speed = "V" if r.condition.speed_kmh is None else f"{r.condition.speed_kmh:g}kmh"
         path = Path(rerun_dir) / f"{r.condition.track}_{speed}_seed{seed}.rrd"
@@ -173,6 +186,16 @@ def record_comparisons(spec: CompareSpec, summary: CompareSummary, out: str | Pa
             record_comparison(results, params, tmp, t_start=spec_run.t_start)  # compare's --settle
         paths.append(path)
     return paths
+
+
+def recorded_rows(ranking) -> list[str]:
+    """The rows of an operating point's recording: the best semiactive law, that law on its
+    other design models when the study has them as rows (``MODE@MODEL``), Passive On and the
+    best passive damper."""
+    laws = [row.controller for row in ranking.rows if is_law(row.controller)]
+    best = laws[:1]
+    twins = [law for law in laws[1:] if best and mode_of(law) == mode_of(best[0])]
+    return best + twins + ["passive-on", PASSIVE_BEST]
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

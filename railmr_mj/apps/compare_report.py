@@ -14,14 +14,15 @@ from typing import Mapping, NamedTuple, Sequence
 import numpy as np
 
 from controllers.registry import MODES
-from railmr_mj.analysis.comfort import sperling_band
+from railmr_mj.analysis.comfort import FLOOR_LOCATIONS, sperling_band
 from railmr_mj.apps import atomic_io
+from railmr_mj.apps.compare_entry import has_design_suffix, split_entry
 from railmr_mj.apps.compare_robustness import PERTURBATIONS
 from railmr_mj.apps.compare_spec import PASSIVE_BEST, TUNING_SEEDS, CompareSpec, Condition
 from railmr_mj.apps.compare_summary import CompareSummary, Ranking, Stat, is_bound, is_law, label
 from railmr_mj.model.params import DEFAULT_VEHICLE
 
-__all__ = ["compare_markdown", "verdict", "overview_table", "write_figures", "speed_figure", "pareto_figure",
+__all__ = ["compare_markdown", "verdict", "overview_table", "design_table", "write_figures", "speed_figure", "pareto_figure",
            "infeasible_figure", "figure_style", "FigureStyle", "SLIDE", "ERROR_BARS"]
 
 
@@ -146,6 +147,11 @@ def compare_markdown(spec: CompareSpec, summary: CompareSummary, best_passive: M
         "(negative = more comfortable); paired W/L counts seeds where the row is below / above the reference. "
         "Rows marked (bound) read the true state or use an ideal device: they are limits, not "
         "results.\n",
+        *([f"**Design models.** A row \"(flexible design model)\" or \"(rigid design model)\" "
+           f"(`--controllers MODE@MODEL`) is its law designed on that model; the other model-based "
+           f"laws are designed on the **{g.design_model}** model (`--design-model`). "
+           f"*Design models* below says which design is better.\n"]
+          if any(map(has_design_suffix, spec.controllers)) else []),
         f"**Honest tuning.** The laws' gains (`[semiactive_laws]`, `benchmarks/tune_laws.py`), the "
         f"comfort LQG's ρ and the best passive csz were chosen on seeds {list(TUNING_SEEDS)}"
         + (f"; **these seeds overlap the evaluated ones: {overlap}**, so this ranking is not "
@@ -162,12 +168,50 @@ def compare_markdown(spec: CompareSpec, summary: CompareSummary, best_passive: M
             "Car-body Wz of the best realizable law per operating point: " + "; ".join(
                 f"{r.condition.label()}: {_wz(r.best_realizable().wz.mean)}"
                 for r in summary.rankings) + ".\n"]
+    design = design_table(summary, g.design_model)
+    if design:
+        txt += ["\n## Design models\n", design]
     if summary.perturbed:
         txt += ["\n## Robustness\n", _robustness_table(summary.perturbed)]
     if figures:
-        txt += ["\n## Figures\n", f"Each row has its own colour and marker; {ERROR_BARS}.\n"] + [
+        shade = ("; a law on another design model (`MODE@MODEL`) has its law's marker in a darker "
+                 "shade of its law's colour, its line dashed where its law's is solid (solid where not)"
+                 if any(map(has_design_suffix, spec.controllers)) else "")
+        txt += ["\n## Figures\n", f"Each row has its own colour and marker{shade}; {ERROR_BARS}.\n"] + [
             f"![{f}]({f})\n" for f in figures]
     return "\n".join(txt)
+
+
+def design_table(summary: CompareSummary, study_design_model: str) -> str:
+    """Each law of a row ``MODE@MODEL`` against its own row on the study's design model: the
+    mean Wb RMS (10⁻³ m/s²) over every run at the car centre and at the floor positions a
+    flexible car body has, the change against the study's design, and the paired counts; ``""``
+    when the study has no such row."""
+    pairs = [(split_entry(n)[0], n) for n in summary.controllers
+             if has_design_suffix(n) and split_entry(n)[0] in summary.controllers]
+    if not pairs:
+        return ""
+    where = ["car"] + [loc for loc in FLOOR_LOCATIONS
+                       if any(loc in summary.controllers[n].comfort for pair in pairs for n in pair)]
+    lines = ["Mean Wb RMS over every run, 10⁻³ m/s² (Δ against the same law designed on the "
+             f"{study_design_model} model; negative = more comfortable); paired W/L: seeds where "
+             "the row's car-body Wb RMS is below / above that design's.\n",
+             "| law | design model | " + " | ".join(w.replace("_", " ") for w in where) + " | paired (W/L) |",
+             "|" + "---|" * (len(where) + 3)]
+    for base, other in pairs:
+        ref = summary.controllers[base].comfort
+        for name, model in ((base, study_design_model), (other, split_entry(other)[1])):
+            mine = summary.controllers[name].comfort
+            cells = []
+            for w in where:
+                x = mine.get(w, {}).get("wb_rms", float("nan"))
+                m = ref.get(w, {}).get("wb_rms", float("nan"))
+                change = 100.0 * (x / m - 1.0) if name != base and np.isfinite(m) and m > 0 else float("nan")
+                cells.append(_num(x, ".3f", 1e3) + ("" if name == base else f" ({_num(change, '+.1f')} %)"))
+            p = summary.controllers[name].wins_vs.get(base)
+            lines.append(f"| {label(base)} | {model} | " + " | ".join(cells)
+                         + f" | {'–' if p is None else f'{p.wins}/{p.losses}'} |")
+    return "\n".join(lines) + "\n"
 
 
 def _wz(wz: float) -> str:
@@ -223,11 +267,24 @@ def _marker(controller: str) -> str:
     return free[unmarked.index(controller) % len(free)]
 
 
+DESIGN_SHADE = 0.55  # a row MODE@MODEL: its law's colour times this (darker), its line the other kind
+
+
 def figure_style(controller: str) -> FigureStyle:
-    """The :class:`FigureStyle` of a row (a registered mode or ``passive-best``)."""
-    style = _PASSIVE_BEST_STYLE if controller == PASSIVE_BEST else MODES[controller].style
-    return FigureStyle(str(style.get("color", "k")), _marker(controller), str(style.get("ls", "-")),
-                       float(style.get("lw", 1.0)), is_bound(controller))
+    """The :class:`FigureStyle` of a row (a registered mode or ``passive-best``). A row
+    ``MODE@MODEL`` (the law on another design model) keeps its law's marker, in a darker shade
+    of its law's colour (:data:`DESIGN_SHADE`), dashed where its law is solid and solid where
+    not: the same law, told apart."""
+    mode, model = split_entry(controller)
+    style = _PASSIVE_BEST_STYLE if mode == PASSIVE_BEST else MODES[mode].style
+    color, ls = str(style.get("color", "k")), str(style.get("ls", "-"))
+    if model is not None:
+        # Imported here, as matplotlib in _new_figure: only the figures need it.
+        from matplotlib.colors import to_hex, to_rgb
+
+        color = to_hex(tuple(DESIGN_SHADE * c for c in to_rgb(color)))
+        ls = "--" if ls == "-" else "-"
+    return FigureStyle(color, _marker(mode), ls, float(style.get("lw", 1.0)), is_bound(controller))
 
 
 def _point_kw(controller: str) -> dict:

@@ -18,6 +18,7 @@ from typing import Any
 from controllers.registry import MODES
 from railmr_mj.analysis.passive_best import PassiveBest, best_viscous_damper
 from railmr_mj.apps import atomic_io
+from railmr_mj.apps.compare_entry import has_design_suffix, parse_entry, split_entry
 from railmr_mj.apps.study_folder import (
     StudyMismatch,
     differing_keys,
@@ -26,7 +27,6 @@ from railmr_mj.apps.study_folder import (
     move_aside,
 )
 from railmr_mj.apps.sweep_spec import Case, SweepError, SweepSpec
-from railmr_mj.messages import unknown_name
 from railmr_mj.model.params import load_params, params_to_toml
 from railmr_mj.model.track import SPECTRA
 from railmr_mj.model.track_level import describe_level
@@ -79,7 +79,11 @@ class CompareSpec:
     """The benchmark: ``controllers`` (registered modes and/or ``passive-best``) on ``grid``.
 
     ``grid.modes`` holds the registered controllers (with the references added); ``robustness``
-    adds the perturbed runs of :mod:`railmr_mj.apps.compare_robustness`.
+    adds the perturbed runs of :mod:`railmr_mj.apps.compare_robustness`. A controller
+    ``MODE@MODEL`` (:mod:`railmr_mj.apps.compare_entry`) is a model-based law designed on
+    another model than the grid's ``design_model``: its own row, its cases those of the grid
+    with that design model (:func:`nominal_cases`), its mode absent from ``grid.modes`` unless
+    the plain mode is a row too.
     """
 
     controllers: tuple[str, ...]
@@ -94,11 +98,10 @@ class CompareSpec:
         if not names:
             raise SweepError("--controllers is empty: give at least one controller")
         valid = tuple(MODES) + (PASSIVE_BEST,)
-        for n in names:
-            if n not in valid:
-                raise SweepError(unknown_name("controller", n, valid))
+        study_design = grid.get("design_model") or SweepSpec.design_model
+        names = [parse_entry(n, valid, study_design) for n in names]
         names = list(dict.fromkeys(names + list(REFERENCES)))
-        modes = [n for n in names if n != PASSIVE_BEST]
+        modes = [n for n in names if n != PASSIVE_BEST and not has_design_suffix(n)]
         return cls(tuple(names), SweepSpec.from_flags(modes=modes, **grid), robustness)
 
     def to_dict(self) -> dict[str, Any]:
@@ -221,8 +224,19 @@ def _length_unit(grid: SweepSpec, track_name: str) -> str:
 
 
 def nominal_cases(spec: CompareSpec) -> list[CompareCase]:
-    """The grid's cases of the registered controllers (no perturbation)."""
-    return [CompareCase(c.mode, NOMINAL, c) for c in spec.grid.cases()]
+    """The grid's cases of the registered controllers (no perturbation), then those of each
+    ``MODE@MODEL`` row: the grid's cases of its mode, designed on its model (after the grid's,
+    so that a study without such rows has the cases, order and ids it always had)."""
+    cases = [CompareCase(c.mode, NOMINAL, c) for c in spec.grid.cases()]
+    for entry in spec.controllers:
+        mode, model = split_entry(entry)
+        if model is not None:
+            try:
+                grid = dataclasses.replace(spec.grid, modes=(mode,), design_model=model).cases()
+            except SweepError as exc:  # a flexible design on a rigid car body: name the row
+                raise SweepError(f"controller {entry}: {exc}") from None
+            cases += [CompareCase(entry, NOMINAL, c) for c in grid]
+    return cases
 
 
 def compare_cases(spec: CompareSpec, out: Path, log=print) -> tuple[list[CompareCase], dict]:

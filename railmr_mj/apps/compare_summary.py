@@ -18,6 +18,7 @@ import numpy as np
 from controllers.registry import MODES
 from railmr_mj.analysis.comfort import FLOOR_LOCATIONS, INDICES, LOCATIONS, metric_name
 from railmr_mj.analysis.metrics import METRICS
+from railmr_mj.apps.compare_entry import mode_of, split_entry
 from railmr_mj.apps.compare_spec import NOMINAL, PASSIVE_BEST, REFERENCES, CompareCase, Condition
 from railmr_mj.vocabulary import TABLE3_KEYS
 
@@ -30,18 +31,22 @@ WZ = "comfort_car_sperling_wz"
 
 def is_bound(controller: str) -> bool:
     """A reference bound (true state or ideal device): never shown as achievable."""
-    return controller in MODES and MODES[controller].reference
+    mode = mode_of(controller)  # a row MODE@MODEL is its mode's (railmr_mj.apps.compare_entry)
+    return mode in MODES and MODES[mode].reference
 
 
 def is_law(controller: str) -> bool:
     """A realizable semiactive law (a controller that is not a bound)."""
-    return controller in MODES and MODES[controller].factory is not None and not is_bound(controller)
+    mode = mode_of(controller)
+    return mode in MODES and MODES[mode].factory is not None and not is_bound(controller)
 
 
 def label(controller: str) -> str:
+    """The row's label: its mode's; a row MODE@MODEL says its design model."""
     if controller == PASSIVE_BEST:
         return "Passive, best viscous csz"
-    return MODES[controller].label
+    mode, model = split_entry(controller)
+    return MODES[mode].label + ("" if model is None else f" ({model} design model)")
 
 
 @dataclass(frozen=True)
@@ -161,7 +166,14 @@ def _controller(name: str, runs: Mapping, by: Mapping) -> ControllerSummary:
         force_rms=_column_mean(rows, METRICS["damper_force"].column),
         power_mean=_column_mean(rows, METRICS["damper_power"].column),
         infeasible=_column_mean(rows, METRICS["desired_infeasible"].column),
-        wins_vs={ref: _paired(runs, by[ref]) for ref in REFERENCES if ref in by and ref != name})
+        wins_vs={ref: _paired(runs, by[ref]) for ref in _opponents(name) if ref in by and ref != name})
+
+
+def _opponents(name: str) -> tuple[str, ...]:
+    """Whom a row's paired counts are against: the references, and for a row MODE@MODEL its
+    mode's row (the same law on the study's design model: which design is better)."""
+    mode, model = split_entry(name)
+    return REFERENCES if model is None else REFERENCES + (mode,)
 
 
 def _ranking(cond: Condition, by: Mapping, criterion: str = CRITERION_COLUMN) -> Ranking:

@@ -154,14 +154,14 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="rate of the recording's 3D scene, Hz (time series stay at full rate)")
 
 
-def add_design_model(p: argparse.ArgumentParser, default: str | None = "rigid") -> None:
+def add_design_model(p: argparse.ArgumentParser, default: str | None = "rigid", note: str = "") -> None:
     """``--design-model rigid|flexible`` of ``run``, ``sweep`` and ``compare``: the vehicle model
-    the model-based laws are designed on (``RunSpec.design_model``)."""
+    the model-based laws are designed on (``RunSpec.design_model``); ``note`` ends its help."""
     laws = ", ".join(n for n, e in MODES.items() if e.model_based)
     p.add_argument("--design-model", choices=DESIGN_MODELS, default=default, dest="design_model",
                    help=f"vehicle model of the model-based laws ({laws}): rigid (default, the 9-DOF) "
                         "or flexible (with the car body's bending modes; needs [flexible_car_body] "
-                        "modes >= 1); the other modes have none (docs/controllers.md)")
+                        "modes >= 1); the other modes have none (docs/controllers.md)" + note)
 
 
 def run_modes(text: str) -> list[str]:
