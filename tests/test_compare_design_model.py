@@ -18,7 +18,7 @@ from railmr_mj.apps.compare import recorded_rows
 from railmr_mj.apps.compare_entry import entity_name, split_entry
 from railmr_mj.apps.compare_report import figure_style
 from railmr_mj.apps.compare_spec import PASSIVE_BEST, CompareSpec, Condition, nominal_cases
-from railmr_mj.apps.compare_summary import RankRow, Ranking, Stat, is_bound, is_law, label
+from railmr_mj.apps.compare_summary import Ranking, RankRow, Stat, is_bound, is_law, label
 from railmr_mj.apps.run_args import parse_run_command
 from railmr_mj.jsonable import dumps
 from railmr_mj.sim.simulate import simulate
