@@ -25,7 +25,7 @@ from railmr_mj.model import lateral_time as lt
 from railmr_mj.model import textbook_lateral as tl
 from railmr_mj.model.params import ParamsError
 from railmr_mj.model.vehicle_full import full_vehicle_system, load_full_params
-from railmr_mj.model.vehicle_full_nonlinear import full_vehicle_nonlinear
+from railmr_mj.model.vehicle_full_nonlinear import full_vehicle_nonlinear, load_full_nonlinear
 from railmr_mj.model.wheel_rail import wheelset_creep_matrices
 from railmr_mj.model.wheel_rail_nonlinear import (
     NonlinearContact,
@@ -231,10 +231,10 @@ def test_stability_nonlinear_json_and_figure(tmp_path, capsys, monkeypatch):
     assert (out / "bifurcation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_nonlinear_refuses_a_model_without_a_nonlinear_form(capsys):
-    """The full vehicle has no nonlinear form registered yet: one line, exit 2, before any
-    computing."""
-    assert "full" in stability_cli.MODELS and "full" not in stability_cli.NONLINEAR_MODELS
+def test_nonlinear_refuses_a_model_without_a_nonlinear_form(capsys, monkeypatch):
+    """A model registered without a nonlinear form (here the full vehicle's taken away): one
+    line, exit 2, before any computing."""
+    monkeypatch.delitem(stability_cli.NONLINEAR_MODELS, "full")
     assert main(["stability", "--model", "full", "--nonlinear"]) == 2
     err = capsys.readouterr().err
     assert "--nonlinear is not available for --model full" in err and err.count("\n") == 1, err
@@ -256,6 +256,33 @@ def test_full_vehicle_linearised_is_its_linear_system(full):
         lin = full.linearised(speed)
         scale = np.abs(ref.state_matrix()).max()
         assert np.abs(lin.state_matrix() - ref.state_matrix()).max() <= 1e-12 * scale
+
+
+def test_full_vehicle_nonlinear_form_is_registered_from_its_parameter_file(full, tb):
+    """``--model full --nonlinear`` builds the full vehicle with lateral_vehicle.toml's
+    [nonlinear] (the textbook's values, as its comments say), the same model as the adapter."""
+    assert stability_cli.NONLINEAR_MODELS["full"] is load_full_nonlinear
+    shipped = load_full_nonlinear()
+    assert shipped.nonlinear == tb.nonlinear == full.nonlinear
+    assert [a.rows.tolist() for a in shipped.axles] == [a.rows.tolist() for a in full.axles]
+    assert np.array_equal(shipped.linearised(60.0).state_matrix(), full.linearised(60.0).state_matrix())
+
+
+def test_full_vehicle_nonlinear_keys_of_a_user_file(tmp_path):
+    """A user's [nonlinear] overrides the shipped keys; an unknown key or a value out of range
+    is a ParamsError naming the file; the linear full vehicle reads the same file unharmed."""
+    good = tmp_path / "mu.toml"
+    good.write_text("[nonlinear]\nfriction = 0.2\n[lateral]\nconicity = 0.1\n")
+    m = load_full_nonlinear(good)
+    assert m.nonlinear.friction == 0.2 and m.nonlinear.flange_clearance == 0.0075
+    assert load_full_params(good).lateral.conicity == 0.1
+    for text, why in (("[nonlinear]\nmu = 0.2\n", "mu"), ("[nonlinear]\nfriction = -1\n", "friction"),
+                      ("[nonlinear]\nflange_clearance = 0\n", "clearance")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(ParamsError, match=why) as exc:
+            load_full_nonlinear(bad)
+        assert str(bad) in str(exc.value)
 
 
 @pytest.mark.slow

@@ -36,6 +36,7 @@ from railmr_mj.model import textbook_lateral as tl
 from railmr_mj.model.lateral_time import NonlinearLateralModel
 from railmr_mj.model.vehicle_full import full_vehicle_system
 from railmr_mj.model.vehicle_full import load_full_params as full_vehicle_params
+from railmr_mj.model.vehicle_full_nonlinear import load_full_nonlinear
 from railmr_mj.sim.mujoco import lateral_textbook as lt
 from railmr_mj.sim.mujoco.lateral_full import full_model
 
@@ -174,6 +175,9 @@ def _restrained_wheelset_nonlinear(path: Path | None) -> NonlinearLateralModel:
 def _rigid_bogie_nonlinear(path: Path | None) -> NonlinearLateralModel:
     p = tl.load_textbook(path)
     return tl.rigid_bogie_nonlinear(p.contact, p.bogie, p.bogie_restraint, p.nonlinear)
+
+
+register_nonlinear("full")(load_full_nonlinear)
 
 
 # --- command line ---------------------------------------------------------------------------

@@ -33,7 +33,7 @@ import tomllib
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -44,7 +44,7 @@ from railmr_mj.model.second_order import SecondOrderSystem
 from railmr_mj.model.wheel_rail import WheelRailContact, wheelset_creep_matrices
 from railmr_mj.model.wheel_rail_nonlinear import NonlinearContact
 
-__all__ = ["Wheelset", "Restraint", "Bogie", "free_wheelset", "restrained_wheelset",
+__all__ = ["nonlinear_contact", "Wheelset", "Restraint", "Bogie", "free_wheelset", "restrained_wheelset",
            "rigid_bogie", "QuarticThreshold", "quartic_threshold",
            "restrained_wheelset_critical_speed", "rigid_bogie_critical_speed",
            "wickens_wheelset_critical_speed", "wickens_bogie_critical_speed",
@@ -453,6 +453,9 @@ _KEYS = {
 }
 
 
+_REQUIRED_NONLINEAR = ("friction", "flange_clearance", "flange_stiffness")  # the others have defaults
+
+
 def _merge(values: dict[str, dict[str, float]], overrides: dict[str, Any], source: str) -> None:
     for section, table in overrides.items():
         if section not in _KEYS:
@@ -466,6 +469,29 @@ def _merge(values: dict[str, dict[str, float]], overrides: dict[str, Any], sourc
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParamsError(f"{source}: [{section}] {key} must be a number, got {value!r}")
             values.setdefault(section, {})[key] = float(value)
+
+
+def nonlinear_contact(layers: Sequence[tuple[str, Mapping[str, Any]]]) -> NonlinearContact:
+    """The ``[nonlinear]`` table of ``layers`` ((source, table) in order, later keys winning),
+    checked as :func:`load_textbook` checks its own (any other model's file can hold one).
+
+    Raises
+    ------
+    ParamsError
+        An unknown key, a value that is not a number or out of its range, a missing key.
+    """
+    values: dict[str, dict[str, float]] = {}
+    source = "[nonlinear]"
+    for source, table in layers:
+        _merge(values, {"nonlinear": table}, source)
+    table = values.get("nonlinear", {})
+    missing = [k for k in _REQUIRED_NONLINEAR if k not in table]
+    if missing:
+        raise ParamsError(f"{source}: [nonlinear] is missing {', '.join(missing)}")
+    try:
+        return NonlinearContact(**table)
+    except ValueError as exc:
+        raise ParamsError(f"{source}: [nonlinear] {exc}") from None
 
 
 def load_textbook(path: str | Path | None = None) -> TextbookParams:

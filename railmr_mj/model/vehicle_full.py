@@ -65,6 +65,7 @@ from railmr_mj.model.wheel_rail import WheelRailContact
 
 __all__ = [
     "LATERAL_DATA_FILE",
+    "NONLINEAR_SECTION",
     "LateralParams",
     "FullVehicleParams",
     "load_full_params",
@@ -76,6 +77,7 @@ __all__ = [
 
 LATERAL_DATA_FILE = "lateral_vehicle.toml"
 LATERAL_SECTION = "lateral"
+NONLINEAR_SECTION = "nonlinear"  # read by vehicle_full_nonlinear, not here
 # The sections that override the paper's keys (params.py validates them): the shipped file
 # holds [vehicle] and [geometry]; a user's may hold any (a bending car body, a damper set's keys).
 _PAPER_SECTIONS = tuple(SECTIONS)
@@ -161,7 +163,8 @@ def load_full_params(path: str | Path | None = None,
     The sections of the paper's parameter file (``[vehicle]``, ``[geometry]``, …,
     ``[flexible_car_body]``) override its keys through
     :func:`railmr_mj.model.params.load_params` (the same names, units and checks);
-    ``[lateral]`` is :class:`LateralParams`; ``[source]`` is for people.
+    ``[lateral]`` is :class:`LateralParams`; ``[nonlinear]`` is read by
+    :func:`railmr_mj.model.vehicle_full_nonlinear.load_full_nonlinear`; ``[source]`` is for people.
 
     Raises
     ------
@@ -173,7 +176,7 @@ def load_full_params(path: str | Path | None = None,
     source = LATERAL_DATA_FILE
     layers = [] if path is None else [(str(path), read_toml(path))]
     layers += [("overrides", overrides)] if overrides else []
-    valid = _PAPER_SECTIONS + (LATERAL_SECTION,)
+    valid = _PAPER_SECTIONS + (LATERAL_SECTION, NONLINEAR_SECTION)
     for source, layer in layers:
         for section, table in layer.items():
             if section == "source":
@@ -183,6 +186,7 @@ def load_full_params(path: str | Path | None = None,
                                   f"(valid: {', '.join(valid)})")
             merged.setdefault(section, {}).update(table)
     merged.pop("source", None)
+    merged.pop(NONLINEAR_SECTION, None)
     lateral = _lateral(merged.pop(LATERAL_SECTION, {}), source)
     return FullVehicleParams(load_params(overrides=merged), lateral)
 
