@@ -477,8 +477,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_damper_demo(p)
 
     group = sub.add_parser("damper", help="your own damper: fit a model to test records, score one, "
-                           "the Figure 4 demo").add_subparsers(dest="damper_command", required=True, metavar="SUBCOMMAND",
-                                                help="fit, check or demo (railmr damper SUBCOMMAND --help)")
+                           "map the force range semiactive control needs, the Figure 4 demo"
+                           ).add_subparsers(dest="damper_command", required=True, metavar="SUBCOMMAND",
+                                                help="fit, check, map or demo (railmr damper SUBCOMMAND --help)")
     p = group.add_parser("fit", help="identify a damper from test records (docs/model.md §3.8)")
     damper_cli.add_fit_arguments(p)
     p.set_defaults(func=damper_cli.cmd_fit)
@@ -486,6 +487,10 @@ def build_parser() -> argparse.ArgumentParser:
     damper_cli.add_check_arguments(p)
     p.set_defaults(func=damper_cli.cmd_check)
     _add_damper_demo(group.add_parser("demo", help="Figure 4: damper controller tracking a desired force"))
+    p = group.add_parser("map", help="the force range a semiactive suspension needs: comfort gain of a "
+                         "band-limited ideal semiactive damper over the best passive one (resumable)")
+    damper_cli.add_map_arguments(p)
+    p.set_defaults(func=damper_cli.cmd_map)
 
     p = sub.add_parser("stability", help="linear critical speed, hunting frequency and root locus of a lateral model")
     stability_cli.add_arguments(p)

@@ -1,5 +1,7 @@
 """``railmr damper fit`` and ``railmr damper check``: a damper identified from test records, or
-scored against them (docs/model.md §3.12; wired by :mod:`railmr_mj.apps.cli`).
+scored against them (docs/model.md §3.12; wired by :mod:`railmr_mj.apps.cli`); and the flags of
+``railmr damper map``, the force range a semiactive suspension needs
+(:mod:`railmr_mj.apps.damper_map_run`).
 
 ``fit`` writes, into ``--out DIR``: ``fit.json`` (the model, its parameters in SI, the NRMSE on
 the training and the validation records, the peak error, the relative uncertainty of each fitted
@@ -22,14 +24,27 @@ from pathlib import Path
 from typing import Any
 
 from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
+from railmr_mj import defaults
+from railmr_mj.analysis.damper_map import parse_axis
 from railmr_mj.apps import atomic_io
+from railmr_mj.apps.damper_map_run import run_map
+from railmr_mj.apps.damper_map_spec import DEFAULT_LAW, MARKED_DAMPERS, MapSpec, realisable_laws
 from railmr_mj.apps.folder_lock import folder_lock
+from railmr_mj.apps.run_args import add_speeds, add_vehicle, warn_short_run
+from railmr_mj.apps.sweep_spec import SweepSpec
 from railmr_mj.jsonable import dumps
 from railmr_mj.model.damper_record import LENGTH_UNITS, DamperRecord, read_damper_csv
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
+from railmr_mj.model.track_level import SPELLINGS
+from railmr_mj.sim.engines import ENGINES
 
-__all__ = ["add_fit_arguments", "add_check_arguments", "cmd_fit", "cmd_check", "MODELS", "fit_report",
-           "damper_toml"]
+__all__ = ["add_fit_arguments", "add_check_arguments", "add_map_arguments", "cmd_fit", "cmd_check", "cmd_map",
+           "MODELS", "fit_report", "damper_toml", "map_spec_from_args", "C_OFF", "C_ON"]
+
+# Default axes of the map (N·s/m, A:B:N): the paper damper's 0 V floor is near 28 kN·s/m at ride
+# rates and the railway damper's ceiling near 314 kN·s/m (docs/model.md §3.7), so both fit.
+C_OFF = "0:40000:5"
+C_ON = "20000:340000:5"
 
 MODELS = tuple(FIT_MODELS)  # identifiable models: Spencer's and the library's
 
@@ -52,6 +67,81 @@ def add_check_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damper", default=DEFAULT_DAMPER,
                    help=f"a damper set ({', '.join(DAMPER_SETS)}) or a damper.toml that `fit` wrote")
     _common(p)
+
+
+def add_map_arguments(p: argparse.ArgumentParser) -> None:
+    """``railmr damper map``: compare's flags where they overlap, and the band axes."""
+    add_speeds(p)
+    p.add_argument("--tracks", action="append", metavar="NAME[,NAME…]", help="default fra6")
+    p.add_argument("--levels", action="append", metavar="X[,X…]",
+                   help=f"{SPELLINGS} (default {defaults.LEVEL:g}, the spectrum's own amplitude)")
+    p.add_argument("--seeds", action="append", metavar="N[,N…|A-B]", help=f"default {defaults.seeds_text()}")
+    p.add_argument("--duration", type=float, default=defaults.DURATION,
+                   help=f"s of each run (default {defaults.DURATION:g})")
+    p.add_argument("--c-off", default=C_OFF, metavar="A:B:N",
+                   help=f"the band's floor c_Off (a damper at 0 V as a viscous coefficient): N values "
+                        f"from A to B N·s/m (default {C_OFF})")
+    p.add_argument("--c-on", default=C_ON, metavar="A:B:N",
+                   help=f"the band's ceiling c_On (at the maximum voltage), N·s/m (default {C_ON}); "
+                        "bands with c_Off > c_On are skipped")
+    p.add_argument("--law", default=DEFAULT_LAW, choices=realisable_laws(), metavar="NAME",
+                   help=f"the law whose desired force the band-limited ideal semiactive device applies "
+                        f"(default {DEFAULT_LAW}: the comfort LQG, which compare ranks first with "
+                        f"clipped-optimal, the same desired force); any of {', '.join(realisable_laws())}")
+    p.add_argument("--damper", action="append", nargs="+", default=[], metavar="NAME|FILE",
+                   help=f"damper sets or damper.toml files to mark at their c_Off, c_On (always "
+                        f"{' and '.join(MARKED_DAMPERS)}; {', '.join(DAMPER_SETS)})")
+    p.add_argument("--engine", choices=ENGINES, default=defaults.ENGINE,
+                   help=f"default {defaults.ENGINE} (docs/defaults.md)")
+    p.add_argument("--params", metavar="FILE", help="TOML file overriding parameters for every run")
+    add_vehicle(p)
+    p.add_argument("--out", default="damper-map-out", metavar="DIR",
+                   help="output directory: map.json, map.md, map.png, runs/ (default damper-map-out)")
+    p.add_argument("--replace", action="store_true",
+                   help="the --out folder holds another study: move it into DIR/previous-<time>/ "
+                        "and start afresh (nothing is deleted)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS", dest="dask_scheduler", help="'local' or a scheduler address")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print map.json as JSON")
+
+
+def map_spec_from_args(args: argparse.Namespace) -> MapSpec:
+    """The map of parsed ``railmr damper map`` flags (ValueError, one line, for a bad grid)."""
+    grid = SweepSpec.from_flags(speed_kmh=args.speed_kmh, tracks=args.tracks, levels=args.levels,
+                                seeds=args.seeds, duration=args.duration, engine=args.engine,
+                                params=args.params, vehicle=args.vehicle)
+    dampers = [d for group in args.damper for d in group]
+    return MapSpec(grid, parse_axis(args.c_off, "--c-off"), parse_axis(args.c_on, "--c-on"), args.law,
+                   MARKED_DAMPERS + tuple(dampers))
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    """0 when every run finished, 1 when some failed or are missing, 130 when interrupted."""
+    spec = map_spec_from_args(args)
+    quiet = args.json
+    try:
+        result, report = run_map(spec, args.out, args.workers, args.dask_scheduler,
+                                 progress=not (args.no_progress or quiet),
+                                 log=(lambda *a: None) if quiet else print, replace=args.replace)
+    except KeyboardInterrupt:
+        print(f"railmr: damper map interrupted; finished runs are kept in {args.out}/runs; run the "
+              "same command again to resume", file=sys.stderr)
+        return 130
+    warn_short_run(spec.grid.duration, spec.grid.settle)
+    if quiet:
+        print(dumps(result))
+    else:
+        print(f"damper map: {report.total} runs, {report.skipped} already done (skipped), "
+              f"{report.completed} completed, {report.failed} failed, {report.missing} not run; "
+              f"{report.wall_time:.0f} s")
+        for m in result.conditions:
+            best = m.best_band()
+            text = "no band ran" if best is None else (
+                f"best band c_Off {spec.c_off[best[0]]:g}, c_On {spec.c_on[best[1]]:g} N·s/m: {best[2]:+.1f} %")
+            print(f"  {m.condition.label()}: {text}; unbounded {m.unbounded_gain_pct['car']:+.1f} %")
+        print(Path(args.out) / "map.md")
+    return 0 if report.failed == 0 and report.missing == 0 else 1
 
 
 def _common(p: argparse.ArgumentParser) -> None:

@@ -101,6 +101,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", choices=tuple(DEVICES), default=None,
                    help="damper device (default: the mode's); " +
                         "; ".join(f"{n}: {e.description}" for n, e in DEVICES.items()))
+    p.add_argument("--device-band", type=_band, default=None, metavar="C_OFF,C_ON",
+                   help="with --device ideal-semiactive: hold its force inside C_OFF·|δ̇| … C_ON·|δ̇| "
+                        "(N·s/m; a damper's 0 V floor and maximum-voltage ceiling; default 0 … ∞; "
+                        "railmr damper map runs these)")
     p.add_argument("--sensor-noise", type=float, default=0.0,
                    help="std of white noise on each measured acceleration (m/s², rad/s²)")
     p.add_argument("--control-delay", type=float, default=0.0, metavar="S",
@@ -164,6 +168,17 @@ def add_design_model(p: argparse.ArgumentParser, default: str | None = "rigid") 
                         "modes >= 1); the other modes have none (docs/controllers.md)")
 
 
+def _band(text: str) -> tuple[float, float]:
+    """``--device-band C_OFF,C_ON``: two numbers (N·s/m; RunSpec checks their order)."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"takes two numbers C_OFF,C_ON (N·s/m), got {text!r}") from None
+
+
 def run_modes(text: str) -> list[str]:
     """The modes of ``--mode A[,B…]`` (ValueError for an empty or repeated one)."""
     modes = [m.strip() for m in text.split(",")]
@@ -193,7 +208,7 @@ def runspec_from_args(args: argparse.Namespace, mode: str | None = None) -> RunS
                    params_sha256=args.params_sha256,
                    controller_params_sha256=args.controller_params_sha256,
                    length_unit=args.length_unit, design_model=args.design_model,
-                   model=args.model)
+                   model=args.model, device_band=args.device_band)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -97,5 +97,5 @@ def replay(command: Sequence[str]) -> dict[str, Any]:
                 params_sha256=spec.params_sha256 or load_params(params_path, damper=spec.damper,
                                                                 vehicle=spec.vehicle).digest(),
                 track_sha256=track_sha, device=spec.device, damper=spec.damper,
-                length_unit=spec.length_unit, vehicle=spec.vehicle)
+                length_unit=spec.length_unit, vehicle=spec.vehicle, device_band=spec.device_band)
     return execute_case(case.to_dict())

@@ -103,6 +103,7 @@ class Case:
     length_unit: str = "m"
     vehicle: str = DEFAULT_VEHICLE
     design_model: str = "rigid"
+    device_band: tuple[float, float] | None = None  # RunSpec.device_band (railmr damper map)
 
     def key(self) -> dict[str, Any]:
         """What the id hashes: values, not file locations (no device: the mode's default, and
@@ -112,7 +113,7 @@ class Case:
         d.pop("controller_params")
         for key, default in (("device", None), ("damper", DEFAULT_DAMPER), ("controller_params_sha256", None),
                              ("control_delay", 0.0), ("length_unit", "m"), ("vehicle", DEFAULT_VEHICLE),
-                             ("design_model", "rigid")):
+                             ("design_model", "rigid"), ("device_band", None)):
             if d[key] == default:  # absent unless used, so ids of earlier sweeps stay
                 d.pop(key)
         if is_vehicle_file(self.vehicle):  # a vehicle file: its values are in params_sha256
@@ -156,17 +157,24 @@ class Case:
                        controller_params=self.controller_params, control_delay=self.control_delay,
                        params_sha256=self.params_sha256,
                        controller_params_sha256=self.controller_params_sha256,
-                       length_unit=self.length_unit, vehicle=self.vehicle, design_model=self.design_model)
+                       length_unit=self.length_unit, vehicle=self.vehicle, design_model=self.design_model,
+                       device_band=self.device_band)
 
     def command(self) -> list[str]:
         """The ``railmr run`` argv that replays this case exactly (every flag explicit)."""
         return self.runspec().command()
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The fields; ``device_band`` only when set (the files of other runs are as they were)."""
+        d = dataclasses.asdict(self)
+        if d["device_band"] is None:
+            del d["device_band"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "Case":
+        if d.get("device_band") is not None:  # a JSON list reads back as the tuple it was
+            d = {**d, "device_band": tuple(d["device_band"])}
         return cls(**d)
 
 

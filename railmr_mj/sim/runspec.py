@@ -112,6 +112,11 @@ class RunSpec:
         lateral irregularities (§4.10); analytic engine, every mode (a law is designed on the
         rigid 9-DOF model of the full vehicle's vertical plane), the default vehicle and
         damper set.
+    device_band : (float, float), optional
+        (c_Off, c_On) in N·s/m: the ``ideal-semiactive`` device held inside that viscous band,
+        its force magnitude between c_Off·|δ̇| and c_On·|δ̇| (the device's ``c_min``, ``c_max``;
+        ``railmr damper map``). None (default): the device's own range, 0 … ∞. Only with the
+        ``ideal-semiactive`` device (the run's or its mode's).
     """
 
     mode: str = "passive"
@@ -136,6 +141,7 @@ class RunSpec:
     vehicle: str = DEFAULT_VEHICLE
     design_model: str = "rigid"
     model: str = "vertical"
+    device_band: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -172,6 +178,25 @@ class RunSpec:
         if self.controller_params_sha256 is not None and self.controller_params is None:
             raise ValueError("--controller-params-sha256 checks the --controller-params file: give both")
         self._check_model()
+        self._check_band()
+
+    def _check_band(self) -> None:
+        """``device_band``: two numbers 0 ≤ c_Off ≤ c_On (N·s/m; c_On may be ∞), on the
+        ``ideal-semiactive`` device; stored as a tuple of floats (a JSON list reads back)."""
+        if self.device_band is None:
+            return
+        try:
+            lo, hi = (float(c) for c in self.device_band)
+        except (TypeError, ValueError):
+            raise ValueError(f"--device-band takes two numbers C_OFF,C_ON (N·s/m), got "
+                             f"{short(self.device_band)}") from None
+        if not (math.isfinite(lo) and 0.0 <= lo <= hi) or math.isnan(hi):
+            raise ValueError(f"--device-band needs 0 <= C_OFF <= C_ON N·s/m, got {lo:g}, {hi:g}")
+        device = self.device if self.device is not None else MODES[self.mode].device
+        if device != "ideal-semiactive":
+            raise ValueError(f"--device-band bounds the ideal-semiactive device, not {device!r} "
+                             "(give --device ideal-semiactive with a controlled mode)")
+        object.__setattr__(self, "device_band", (lo, hi))
 
     def _check_model(self) -> None:
         """``--model full``: what runs on it today, refused otherwise in one line."""
@@ -308,9 +333,16 @@ class RunSpec:
                       sensor_noise=self.sensor_noise,
                       device=self.device if self.device is not None else entry.device,
                       name=self.mode, control_delay=self.control_delay,
-                      **self._full_fields(params))
+                      **self._full_fields(params), **self._band_fields())
         bounds.check_scenario(sc)
         return sc
+
+    def _band_fields(self) -> dict[str, Any]:
+        """Scenario's device options of ``device_band`` (none without one: the Scenario is what
+        it was)."""
+        if self.device_band is None:
+            return {}
+        return {"device_options": (("c_min", self.device_band[0]), ("c_max", self.device_band[1]))}
 
     def _full_fields(self, params: Params) -> dict[str, Any]:
         """Scenario's model fields (none for the vertical model: its Scenario is what it was)."""
@@ -353,14 +385,19 @@ class RunSpec:
             cmd += ["--design-model", self.design_model]
         if self.model != "vertical":  # likewise
             cmd += ["--model", self.model]
+        if self.device_band is not None:  # likewise
+            cmd += ["--device-band", ",".join(repr(c) for c in self.device_band)]
         return cmd
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields as a dict; ``model`` only when it is not ``vertical`` (so a vertical run's
-        manifests and summaries hold the keys they always had; ``RunSpec(**d)`` round-trips)."""
+        """The fields as a dict; ``model`` only when it is not ``vertical`` and ``device_band``
+        only when set (so a vertical run's manifests and summaries hold the keys they always
+        had; ``RunSpec(**d)`` round-trips)."""
         d = dataclasses.asdict(self)
         if d["model"] == "vertical":
             del d["model"]
+        if d["device_band"] is None:
+            del d["device_band"]
         return d
 
 
