@@ -23,8 +23,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
 from railmr_mj import defaults
+from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
 from railmr_mj.analysis.damper_map import parse_axis
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.damper_map_run import run_map

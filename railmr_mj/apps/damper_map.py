@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections import defaultdict
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -96,7 +95,8 @@ class ConditionMap:
 @dataclass(frozen=True)
 class DamperMap:
     """What ``map.json`` holds: the spec, the axes (N·s/m), one :class:`ConditionMap` per
-    operating point, and the runs' counts."""
+    operating point. ``runs`` (the counts of this call: total, skipped, completed, failed,
+    missing) goes to map.md, not map.json, so a resumed map's file is the same bytes."""
 
     spec: MapSpec
     conditions: tuple[ConditionMap, ...]
@@ -112,7 +112,7 @@ class DamperMap:
                             "dissipated power",
                 "c_off": list(self.spec.c_off), "c_on": list(self.spec.c_on),
                 "locations": list(LOCATIONS), "conditions": [c.to_dict() for c in self.conditions],
-                "runs": dict(self.runs), "spec": self.spec.to_dict()}
+                "spec": self.spec.to_dict()}
 
 
 def _mean(rows: Sequence[Mapping[str, Any]], column: str) -> float:

@@ -103,8 +103,8 @@ def _condition_section(m: ConditionMap, dm: DamperMap) -> list[str]:
            + ", ".join(f"{p} {_pct(unb[p])}" for p in PASSENGER_POINTS) + " at the passenger points.", "",
            "Car-body Wb gain over the best passive damper (— : c_Off > c_On, no such damper):", ""]
     out += _table(m.gain_pct["car"], spec.c_off, spec.c_on)
-    passengers = np.nanmean(np.stack([m.gain_pct[p] for p in PASSENGER_POINTS]), axis=0) \
-        if np.isfinite(m.gain_pct["car"]).any() else m.gain_pct["car"]
+    # Mean of the four passenger points where the band ran (NaN where c_Off > c_On).
+    passengers = np.mean(np.stack([m.gain_pct[p] for p in PASSENGER_POINTS]), axis=0)
     out += ["", "The same, mean of the four passenger points' Wb gains:", ""]
     out += _table(passengers, spec.c_off, spec.c_on)
     out += ["", "Where the car-body gain crosses zero, along the ceiling c_On at each floor:", ""]
@@ -115,13 +115,14 @@ def _condition_section(m: ConditionMap, dm: DamperMap) -> list[str]:
     if best is not None:
         i, j, g = best
         share = g / unb["car"] if math.isfinite(unb["car"]) and unb["car"] > 0 else float("nan")
-        share_text = f"{100 * share:.0f} % of the unbounded gain" if math.isfinite(share) else \
-            "the unbounded device gains nothing here"
+        share_text = f"{100 * share:.0f} % of the unbounded gain ({_pct(unb['car'])})" if math.isfinite(share) \
+            else f"the unbounded gain is {_pct(unb['car'])}: no gain to reach here"
         out += ["", f"The best band on the grid, c_Off = {_kn(spec.c_off[i])} and c_On = {_kn(spec.c_on[j])} "
-                f"kN·s/m, gains {_pct(g)}: {share_text} ({_pct(unb['car'])})."]
+                f"kN·s/m, gains {_pct(g)}: {share_text}."]
     out += ["", "| damper | c_Off (kN·s/m) | c_On (kN·s/m) | car-body gain at its band |", "|---|---|---|---|"]
     for mk in m.markers:
-        gain = _pct(mk.gain_pct) if math.isfinite(mk.gain_pct) else "outside the grid"
+        gain = _pct(mk.gain_pct) if math.isfinite(mk.gain_pct) else \
+            "— (outside the grid, or beside a band with c_Off > c_On)"
         out.append(f"| {_name(mk.damper)} | {_kn(mk.c_off)} | {_kn(mk.c_on)} | {gain} |")
     return out + [""]
 
@@ -161,7 +162,7 @@ def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class):
     norm = norm_class(0.0, min(lo, -1e-6), max(hi, 1e-6))
     mappable = None
     if x.size >= 2 and y.size >= 2 and finite.size >= 3:
-        mappable = ax.contourf(x, y, z, levels=12, cmap="RdBu", norm=norm)
+        mappable = ax.contourf(x, y, z, levels=10, cmap="RdBu", norm=norm)
         if lo < 0.0 < hi:
             zero = ax.contour(x, y, z, levels=[0.0], colors="k", linewidths=2.0)
             ax.clabel(zero, fmt="0 %%")
@@ -194,7 +195,10 @@ def write_figure(dm: DamperMap, path: Path) -> str:
     n = len(dm.conditions)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
-    fig = Figure(figsize=(5.6 * cols, 4.8 * rows), dpi=DPI, layout="constrained")
+    # Fixed margins, not the constrained layout: it costs more than the drawing itself.
+    fig = Figure(figsize=(6.2 * cols, 5.2 * rows + 0.6), dpi=DPI)
+    fig.subplots_adjust(left=0.1 / cols, right=1 - 0.02 / cols, bottom=0.1 / rows, top=1 - 0.16 / rows,
+                        wspace=0.35, hspace=0.45)
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
     for ax, m in zip(axes, dm.conditions):

@@ -19,7 +19,14 @@ from railmr_mj.apps import atomic_io
 from railmr_mj.apps.compare_spec import PASSIVE_BEST
 from railmr_mj.apps.damper_map import DamperMap, summarize_map
 from railmr_mj.apps.damper_map_report import map_markdown, write_figure
-from railmr_mj.apps.damper_map_spec import KIND_BAND, KIND_PASSIVE_BEST, KIND_UNBOUNDED, MapCase, MapSpec, map_cases
+from railmr_mj.apps.damper_map_spec import (
+    KIND_BAND,
+    KIND_PASSIVE_BEST,
+    KIND_UNBOUNDED,
+    MapCase,
+    MapSpec,
+    map_cases,
+)
 from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.study_folder import StudyMismatch, differing_keys, jsonable_spec, move_aside
 from railmr_mj.apps.sweep import SweepReport, run_cases
@@ -66,8 +73,11 @@ def run_map(spec: MapSpec, out: str | Path, workers: int | None = None, dask_sch
         runs = {"total": report.total, "skipped": report.skipped, "completed": report.completed,
                 "failed": report.failed, "missing": report.missing}
         result = summarize_map(spec, cases, report.rows, {k: b.csz for k, b in best.items()}, runs)
-        atomic_io.write_text(out / "map.json", dumps(result, indent=2) + "\n")
-        figure = write_figure(result, out / "map.png")
+        text = dumps(result, indent=2) + "\n"
+        same = (out / "map.png").is_file() and _read(out / "map.json") == text
+        atomic_io.write_text(out / "map.json", text)
+        # A resumed map with nothing new keeps its figure (the same numbers draw the same one).
+        figure = "map.png" if same else write_figure(result, out / "map.png")
         atomic_io.write_text(out / "map.md", map_markdown(result, figure, time.perf_counter() - start))
     return result, report
 
@@ -79,3 +89,10 @@ def _label(c: MapCase, law: str) -> str:
     if c.kind == KIND_UNBOUNDED:
         return f"{law} ideal-semiactive"
     return f"{law} band {c.band[0]:g}-{c.band[1]:g}"
+
+
+def _read(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
