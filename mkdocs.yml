@@ -61,6 +61,7 @@ nav:
       - Defaults and track levels: defaults.md
       - Vehicles: vehicles.md
       - Bring your own damper: damper_fit.md
+      - The damper semiactive control needs: damper_map.md
       - Ride comfort: comfort.md
       - Results in pandas and MATLAB: results.md
       - Controllers: controllers.md
