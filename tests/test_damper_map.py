@@ -58,6 +58,11 @@ def _summary_wb(out, case) -> float:
     return data["metrics"]["comfort_car_wb_rms"]
 
 
+# The module's map takes 2–7 s to run (the first test pays it): its tests are slow.
+slow = pytest.mark.slow
+
+
+@slow
 def test_the_map_runs_and_writes_its_files(tiny):
     out, result, report = tiny
     assert report.failed == 0 and report.missing == 0 and report.total == 1 + 1 + 3 + 4
@@ -78,6 +83,7 @@ def test_the_map_runs_and_writes_its_files(tiny):
         assert im.format == "PNG" and im.width > 300
 
 
+@slow
 def test_an_unbounded_band_reproduces_the_ideal_semiactive_run(tiny):
     out, _, _ = tiny
     cases, _ = map_cases(_spec(), out, log=lambda *a: None)
@@ -88,6 +94,7 @@ def test_an_unbounded_band_reproduces_the_ideal_semiactive_run(tiny):
     assert _car_wb(banded) == _summary_wb(out, unbounded)  # 0 … ∞ is the device's own range, bit for bit
 
 
+@slow
 def test_a_zero_width_band_is_the_viscous_damper(tiny):
     out, _, _ = tiny
     cases, _ = map_cases(_spec(), out, log=lambda *a: None)
@@ -99,6 +106,7 @@ def test_a_zero_width_band_is_the_viscous_damper(tiny):
     assert _summary_wb(out, band) == pytest.approx(viscous, rel=2e-3)
 
 
+@slow
 def test_a_rerun_computes_nothing(tiny):
     out, result, _ = tiny
     lines = []
@@ -110,6 +118,7 @@ def test_a_rerun_computes_nothing(tiny):
     np.testing.assert_array_equal(again.conditions[0].gain_pct["car"], result.conditions[0].gain_pct["car"])
 
 
+@slow
 def test_another_map_in_the_folder_is_refused(tiny):
     out, _, _ = tiny
     with pytest.raises(StudyMismatch, match="another map.*c_on"):

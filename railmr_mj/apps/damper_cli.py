@@ -41,10 +41,11 @@ from railmr_mj.sim.engines import ENGINES
 __all__ = ["add_fit_arguments", "add_check_arguments", "add_map_arguments", "cmd_fit", "cmd_check", "cmd_map",
            "MODELS", "fit_report", "damper_toml", "map_spec_from_args", "C_OFF", "C_ON"]
 
-# Default axes of the map (N·s/m, A:B:N): the paper damper's 0 V floor is near 28 kN·s/m at ride
-# rates and the railway damper's ceiling near 314 kN·s/m (docs/model.md §3.7), so both fit.
-C_OFF = "0:40000:5"
-C_ON = "20000:340000:5"
+# Default axes of the map (N·s/m, A:B:N), those of docs/damper_map.md: the paper damper's 0 V
+# floor is near 28 kN·s/m at ride rates and the railway damper's ceiling near 314 kN·s/m
+# (docs/model.md §3.7), so both fit.
+C_OFF = "0:60000:7"
+C_ON = "20000:340000:6"
 
 MODELS = tuple(FIT_MODELS)  # identifiable models: Spencer's and the library's
 
