@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 from functools import partial
 
 import numpy as np
@@ -23,6 +24,7 @@ from railmr_mj.apps.damper_map_run import run_map
 from railmr_mj.apps.damper_map_spec import DEFAULT_LAW, DEVICE, KIND_BAND, KIND_UNBOUNDED, MapSpec, map_cases
 from railmr_mj.apps.run_args import parse_run_command
 from railmr_mj.apps.study_folder import StudyMismatch
+from railmr_mj.apps.sweep_case import replay
 from railmr_mj.apps.sweep_spec import SweepSpec
 from railmr_mj.sim.runspec import RunSpec
 from railmr_mj.sim.simulate import simulate
@@ -104,6 +106,10 @@ def test_a_zero_width_band_is_the_viscous_damper(tiny):
     # The band's −c·δ̇ is a force input of the step, the viscous csz a term of the plant's C:
     # the same damper to the integration's order (4e-4 measured at 1 s).
     assert _summary_wb(out, band) == pytest.approx(viscous, rel=2e-3)
+    # The run folder's replay command carries the band: the same run, the same id.
+    summary = json.loads((out / "runs" / band.run_id / "summary.json").read_text())
+    assert "--device-band 40000.0,40000.0" in summary["replay"]
+    assert replay(shlex.split(summary["replay"]))["run_id"] == band.run_id
 
 
 @slow
