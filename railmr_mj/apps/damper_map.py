@@ -70,8 +70,9 @@ class ConditionMap:
     floor_limit: tuple[float | None, ...]
     markers: tuple[Marker, ...]
 
-    def best_band(self) -> tuple[float, float, float] | None:
-        """(c_Off, c_On, car-body gain %) of the best band of the grid, None if none ran."""
+    def best_band(self) -> tuple[int, int, float] | None:
+        """(i, j, car-body gain %) of the best band of the grid, (c_off[i], c_on[j]); None if
+        none ran."""
         g = self.gain_pct["car"]
         if not np.isfinite(g).any():
             return None
