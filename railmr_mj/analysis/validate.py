@@ -25,7 +25,7 @@ from railmr_mj.sim.scenario import Scenario
 from railmr_mj.sim.simulate import simulate
 
 __all__ = ["Check", "matrix_checks", "eigenvalue_checks", "time_domain_checks", "validate",
-           "SIGNALS"]
+           "SIGNALS", "match_eigenvalues"]
 
 MATRIX_TOL = 1e-4
 EIG_TOL = 1e-3
@@ -68,7 +68,7 @@ def matrix_checks(params: Params, wheelset_input: str = "paper") -> list[Check]:
     return out
 
 
-def _match_eigenvalues(a: np.ndarray, b: np.ndarray) -> float:
+def match_eigenvalues(a: np.ndarray, b: np.ndarray) -> float:
     """Largest relative distance from each eigenvalue of a to its nearest unused one in b."""
     left = list(b)
     worst = 0.0
@@ -79,12 +79,15 @@ def _match_eigenvalues(a: np.ndarray, b: np.ndarray) -> float:
     return worst
 
 
+_match_eigenvalues = match_eigenvalues  # the name tests/test_validate.py knows
+
+
 def eigenvalue_checks(params: Params, wheelset_input: str = "paper") -> list[Check]:
     out = []
     for config in ("passive", "mr"):
         ea = np.linalg.eigvals(state_space(build_matrices(params, config, wheelset_input)).A)
         em = np.linalg.eigvals(state_space(mujoco_matrices(params, config, wheelset_input)).A)
-        out.append(Check(f"eigenvalues ({config})", _match_eigenvalues(ea, em), EIG_TOL))
+        out.append(Check(f"eigenvalues ({config})", match_eigenvalues(ea, em), EIG_TOL))
     return out
 
 

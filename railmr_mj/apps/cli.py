@@ -16,7 +16,7 @@ import numpy as np
 from controllers.registry import MODES
 from railmr_mj import numba_cache
 from railmr_mj._version import __version__
-from railmr_mj.analysis import comfort, comfort_lateral
+from railmr_mj.analysis import comfort, comfort_lateral, validate_full
 from railmr_mj.analysis.metrics import METRICS, metric_units, rms_group
 from railmr_mj.analysis.validate import format_report, validate
 from railmr_mj.apps import atomic_io, compare, damper_cli, precompile, signals, stability_cli, sweep, viewer
@@ -38,18 +38,20 @@ from railmr_mj.jsonable import dumps
 from railmr_mj.manifest import manifest
 from railmr_mj.messages import choice_hint, one_line
 from railmr_mj.model.analytic import build_matrices, modes, state_space
-from railmr_mj.model.params import DEFAULT_VEHICLE, Params, ParamsError, load_params
+from railmr_mj.model.params import DEFAULT_DAMPER, DEFAULT_VEHICLE, Params, ParamsError, load_params
+from railmr_mj.model.vehicle_full import load_full_params
 from railmr_mj.model.track import TrackError
 from railmr_mj.sim import bounds
 from railmr_mj.sim.mujoco.linearize import mujoco_modes
 from railmr_mj.sim.runspec import RunSpec
-from railmr_mj.sim.scenario import Result, SimulationDiverged
+from railmr_mj.sim.scenario import MODELS, Result, SimulationDiverged
 from railmr_mj.sim.simulate import simulate
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_NO_VIEWER = 4  # the recording could not be shown or rendered (e.g. no renderer installed)
 VALIDATE_DT = 5e-4  # s: the step of railmr_mj.analysis.validate's time-domain runs
+VALIDATE_DURATION = 20.0  # s: validate's runs of the vertical model (default --duration)
 
 
 class UsageError(ValueError):
@@ -359,7 +361,12 @@ def cmd_damper_demo(args: argparse.Namespace) -> int:
 # --- validate ---------------------------------------------------------------------------
 
 def cmd_validate(args: argparse.Namespace) -> int:
-
+    if args.model == "full":
+        return _validate_full(args)
+    if args.speed_kmh is not None:
+        raise UsageError("--speed-kmh sets the speeds of validate --model full; the vertical "
+                         "validation runs at the parameters' V")
+    args.duration = VALIDATE_DURATION if args.duration is None else args.duration
     if not args.duration > 0:
         raise UsageError(f"--duration must be > 0 s, got {args.duration}")
     level = args.level
@@ -373,6 +380,43 @@ def cmd_validate(args: argparse.Namespace) -> int:
     result = validate(params, duration=args.duration, level=level, seed=args.seed,
                       wheelset_input=args.wheelset_input)
     print(json.dumps(result) if args.json else format_report(result))
+    return 0 if result["passed"] else 1
+
+
+def _validate_speeds(text: str | None) -> tuple[float, ...]:
+    """``--speed-kmh KMH[,KMH…]`` of validate --model full (default ``SPEEDS_KMH``)."""
+    if text is None:
+        return validate_full.SPEEDS_KMH
+    try:
+        speeds = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise UsageError(f"--speed-kmh takes comma-separated speeds in km/h, got {text!r}") from None
+    if not all(math.isfinite(v) and v > 0 for v in speeds):
+        raise UsageError(f"--speed-kmh must be finite speeds > 0 km/h, got {text!r}")
+    return speeds
+
+
+def _validate_full(args: argparse.Namespace) -> int:
+    """``railmr validate --model full``: the two engines on the full vehicle (docs/lateral.md)."""
+    if args.vehicle != DEFAULT_VEHICLE or args.damper != DEFAULT_DAMPER:
+        raise UsageError("--model full has its own vehicle (model/data/lateral_vehicle.toml, "
+                         "overridden by --params) and the default damper set: no --vehicle or --damper")
+    duration = validate_full.DURATION if args.duration is None else args.duration
+    if not duration > 0:
+        raise UsageError(f"--duration must be > 0 s, got {duration}")
+    speeds = _validate_speeds(args.speed_kmh)
+    for v in speeds:  # a run above the critical speed grows until it diverges: no comparison
+        zeta = validate_full.least_damping(args.params, v)
+        if not zeta > 0:
+            raise UsageError(f"--speed-kmh {v:g}: the full vehicle is unstable there (least damping "
+                             f"ratio {zeta:.3g}, above its linear critical speed: railmr stability "
+                             "--model full); validate compares runs below it")
+    bounds.check_rate_and_size(max(speeds) / 3.6, VALIDATE_DT, 2 * duration,
+                               bounds.shortest_wavelength("fra6", load_full_params(args.params).params),
+                               True)
+    result = validate_full.validate_full(args.params, speeds, duration=duration, level=args.level,
+                                         seed=args.seed, wheelset_input=args.wheelset_input)
+    print(json.dumps(result) if args.json else validate_full.format_report(result))
     return 0 if result["passed"] else 1
 
 
@@ -448,10 +492,19 @@ def build_parser() -> argparse.ArgumentParser:
                                    "track is at the paper level of fra6 unless --level is given, the "
                                    "level its golden numbers were checked at (a model check, not a study).")
     common(p)
-    p.add_argument("--duration", type=float, default=20.0, help="s of each time-domain run")
+    p.add_argument("--duration", type=float, default=None,
+                   help=f"s of each time-domain run (default {VALIDATE_DURATION:g}; "
+                        f"{validate_full.DURATION:g} with --model full)")
     p.add_argument("--level", type=float, default=None,
                    help="amplitude factor of the random track (default: the paper level of fra6)")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--model", choices=MODELS, default="vertical",
+                   help="vertical (default: the 9-DOF vehicle's matrices, eigenvalues and runs) or "
+                        "full (the full vehicle's eigenvalues and runs of modes "
+                        f"{', '.join(validate_full.MODES)} on both engines; docs/lateral.md)")
+    p.add_argument("--speed-kmh", default=None, dest="speed_kmh", metavar="KMH[,KMH…]",
+                   help="with --model full: the speeds, below the critical speed (default "
+                        f"{','.join(f'{v:g}' for v in validate_full.SPEEDS_KMH)})")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("reproduce", help="the paper's Table 3 and Figures 4-10, with a report",

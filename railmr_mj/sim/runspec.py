@@ -37,6 +37,7 @@ from railmr_mj.model.track_level import TrackLevel, parse_level, resolve_level
 from railmr_mj.model.vehicle_full import LateralParams, load_full_params
 from railmr_mj.sim import bounds
 from railmr_mj.sim.devices import DEVICES
+from railmr_mj.sim.engine_registry import engines_for
 from railmr_mj.sim.engines import ENGINES
 from railmr_mj.sim.scenario import MODELS, Scenario
 
@@ -109,7 +110,7 @@ class RunSpec:
         ``vertical`` (default): the paper's 9-DOF vehicle. ``full``: the full vehicle with
         lateral dynamics (docs/model.md §11; its parameters ``model/data/lateral_vehicle.toml``,
         which ``params`` overrides, sections ``[lateral]`` included) on the track's vertical and
-        lateral irregularities (§4.10); analytic engine, every mode (a law is designed on the
+        lateral irregularities (§4.10); both engines, every mode (a law is designed on the
         rigid 9-DOF model of the full vehicle's vertical plane), the default vehicle and
         damper set.
     """
@@ -179,9 +180,9 @@ class RunSpec:
             raise ValueError(unknown_name("--model", self.model, MODELS))
         if self.model == "vertical":
             return
-        if self.engine != "analytic":
-            raise ValueError(f"--model full runs on the analytic engine only (MuJoCo runs of the full "
-                             f"vehicle are not built yet), not --engine {self.engine}")
+        if self.model not in ENGINES[self.engine].models:
+            raise ValueError(f"--model {self.model} runs on the engines "
+                             f"{', '.join(engines_for(self.model))}, not --engine {self.engine}")
         if self.vehicle != DEFAULT_VEHICLE or self.damper != DEFAULT_DAMPER:
             raise ValueError("--model full has its own vehicle (model/data/lateral_vehicle.toml, "
                              "overridden by --params) and the default damper set: no --vehicle "

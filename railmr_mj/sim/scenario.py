@@ -38,7 +38,8 @@ controllers, ``controllers.registry.MODES``, that a RunSpec's ``mode`` names."""
 
 MODELS = ("vertical", "full")
 """Values of ``Scenario.model``: the paper's 9-DOF vertical vehicle (docs/model.md §1), or the
-full vehicle with lateral dynamics (docs/model.md §11, analytic engine only)."""
+full vehicle with lateral dynamics (docs/model.md §11; both engines: each engine's registered
+``models``)."""
 
 
 MAX_DT = 2e-3  # s: the largest step the convergence study covers (1e-3 s: within 1 %)
@@ -117,8 +118,8 @@ class Scenario:
     model : {"vertical", "full"}
         ``vertical`` (default): the paper's 9-DOF vehicle. ``full``: the full vehicle of
         docs/model.md §11 (23 coordinates, yaw dampers, wheel–rail contacts at the speed
-        ``params.vehicle.V``) on ``params`` (its vertical plane) and ``lateral``; analytic
-        engine; a controller measures the vertical plane as on the 9-DOF vehicle.
+        ``params.vehicle.V``) on ``params`` (its vertical plane) and ``lateral``; both
+        engines; a controller measures the vertical plane as on the 9-DOF vehicle.
     lateral : LateralParams, optional
         The full vehicle's lateral parameters (required by, and only taken with, ``full``).
     lateral_profile : LateralProfile, optional

@@ -11,7 +11,7 @@ runs inside the compiled loop.
 from __future__ import annotations
 
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -32,7 +32,7 @@ from railmr_mj.model.analytic import (
 )
 from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.model.track_lateral import lateral_wheelset_inputs
-from railmr_mj.model.vehicle import Y_AXIS, Z_AXIS, Attachment, Vehicle
+from railmr_mj.model.vehicle import Y_AXIS, Z_AXIS, Attachment, Dof, Vehicle
 from railmr_mj.model.vehicle_full import FullVehicleParams, full_vehicle
 from railmr_mj.model.vehicle_kinematics import attachment_rows, dof_index, rotation_row
 from railmr_mj.model.wheel_rail import wheelset_creep_matrices
@@ -40,11 +40,12 @@ from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.control_step import control_step
 from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, kernel_advance, kernel_force
 from railmr_mj.sim.engine_registry import register_engine
-from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
+from railmr_mj.sim.scenario import MODELS, POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 from railmr_mj.vocabulary import PASSENGER_POINTS
 
 __all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers",
-           "Outputs", "outputs", "FullPlant", "full_plant", "lateral_input_columns"]
+           "Outputs", "outputs", "FullPlant", "full_plant", "lateral_input_columns",
+           "full_diverged_detail"]
 
 
 def discretize_foh(A: np.ndarray, Bu: np.ndarray, Bw: np.ndarray, dt: float):
@@ -176,7 +177,8 @@ def outputs(sc: Scenario, ss) -> Outputs:
                    np.ascontiguousarray(Cs @ ss.H), np.ascontiguousarray(Sx), Cs, P, F)
 
 
-@register_engine("analytic", "exact FOH state-space stepping of docs/model.md §1.6 (compiled)")
+@register_engine("analytic", "exact FOH state-space stepping of docs/model.md §1.6 (compiled)",
+                 models=MODELS)
 def run(sc: Scenario, progress: bool = False) -> Result:
     """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.sim.scenario.Result`.
 
@@ -428,13 +430,15 @@ def full_plant(params: FullVehicleParams, config: str, wheelset_input: str) -> F
                      np.ascontiguousarray(mat.Fu.T), order, rows, _contact_blocks(vehicle, speed))
 
 
-def _diverged_detail(vehicle: Vehicle, state: np.ndarray, n: int, speed: float) -> str:
-    """The worst coordinate of a full-vehicle state against its bound, named (one line)."""
+def full_diverged_detail(dofs: Sequence[Dof], state: np.ndarray, speed: float) -> str:
+    """The worst coordinate of a full-vehicle state [q; q̇; …] (q in the order of ``dofs``)
+    against its bound, named (one line); shared with the MuJoCo engine's full run."""
+    n = len(dofs)
     limits = np.r_[np.full(n, POSITION_LIMIT), np.full(n, RATE_LIMIT)]
     x = state[:2 * n]
     ratio = np.where(np.isfinite(x), np.abs(x) / limits, np.inf)
     worst = int(np.argmax(ratio))
-    dof = vehicle.free_dofs[worst % n]
+    dof = dofs[worst % n]
     unit = ("m" if dof.kind == "slide" else "rad") + ("/s" if worst >= n else "")
     what = dof.label + (" rate" if worst >= n else "")
     return (f"{what} = {float(x[worst]):.4g} {unit} (limit {limits[worst]:g} {unit} or non-finite): "
@@ -483,7 +487,7 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
         else:
             _loop_compiled_control(sc, out, S, t, X, U, Uf, W, disc, dev, ctl, progress)
     except SimulationDiverged as exc:
-        detail = _diverged_detail(plant.vehicle, exc.state, n, p.vehicle.V)
+        detail = full_diverged_detail(plant.vehicle.free_dofs, exc.state, p.vehicle.V)
         raise SimulationDiverged(exc.t, exc.state, "check the speed, the track level and the "
                                  "parameters", detail=detail) from None
     port.finish()

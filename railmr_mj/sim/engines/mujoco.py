@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -27,10 +28,11 @@ from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.devices import KERNEL_PYTHON
 from railmr_mj.sim.engine_registry import register_engine
-from railmr_mj.sim.mujoco import chain, diagnostics, stepping
+from railmr_mj.sim.engines.analytic import full_diverged_detail
+from railmr_mj.sim.mujoco import chain, diagnostics, full_run, lateral_full, stepping
 from railmr_mj.sim.mujoco.linearize import mujoco_matrices
 from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_qpos
-from railmr_mj.sim.scenario import Result, Scenario, SimulationDiverged, state_ok
+from railmr_mj.sim.scenario import MODELS, Result, Scenario, SimulationDiverged, state_ok
 
 __all__ = ["run", "INTEGRATORS"]
 
@@ -106,9 +108,13 @@ def _prepare(sc: Scenario) -> _Run:
     return _Run(model, data, lay, wq, wv, wforce, w1)
 
 
-@register_engine("mujoco", "MuJoCo multibody, springs and dampers as tendons between attachment points")
+@register_engine("mujoco", "MuJoCo multibody, springs and dampers as tendons between attachment points",
+                 models=MODELS)
 def run(sc: Scenario, progress: bool = False) -> Result:
-    """Simulate ``sc`` on the MuJoCo multibody; see :class:`railmr_mj.sim.scenario.Result`."""
+    """Simulate ``sc`` on the MuJoCo multibody; see :class:`railmr_mj.sim.scenario.Result`.
+    The full vehicle (``sc.model`` full) runs through :func:`_run_full`."""
+    if sc.model == "full":
+        return _run_full(sc, progress)
     start = time.perf_counter()
     try:
         r = _prepare(sc)
@@ -141,12 +147,14 @@ def run(sc: Scenario, progress: bool = False) -> Result:
     )
 
 
-def _loop(sc, r: _Run, dev, port, X, defl, rate, U, Uf, sens, progress) -> None:
+def _loop(sc, r: _Run, dev, port, X, defl, rate, U, Uf, sens, progress,
+          describe: Callable[[np.ndarray], str] | None = None) -> None:
     """The step loop (order in the module docstring); fills X, defl, rate, U, Uf, sens.
 
     Steps run in segments (``stepping.steps``) between the controller's updates from Python and
     the checks; the first step (the device starts at rest there) and every step of a Python
-    device go through ``stepping.step_with``."""
+    device go through ``stepping.step_with``. ``describe`` names the worst coordinate of a state
+    beyond its bounds (None: the 9-DOF vehicle's names, ``SimulationDiverged``'s own)."""
     data, lay = r.data, r.lay
     T, dt, t = sc.n_steps, sc.dt, np.arange(sc.n_steps + 1) * sc.dt
     forced = dev.plant_config == "mr"
@@ -191,7 +199,8 @@ def _loop(sc, r: _Run, dev, port, X, defl, rate, U, Uf, sens, progress) -> None:
         if law is None and last < T and port.due(last):
             port.update(last, float(t[last]), acc_sign * sens[last, acc_idx], U[last], _rigid(X[last]))
         if last - checked >= _SEGMENT or last == T:
-            _check(data, X[last], float(t[last]), bar, "try a smaller dt or check the track level")
+            _check(data, X[last], float(t[last]), bar, "try a smaller dt or check the track level",
+                   describe=describe)
             bar.update((last - checked) * dt)
             checked = last
         k = k1
@@ -244,7 +253,8 @@ def _rigid(x: np.ndarray) -> np.ndarray:
     return x if n == 9 else np.concatenate([x[:9], x[n:n + 9]])
 
 
-def _check(data, x, t: float, bar, hint: str, warnings: bool = True) -> None:
+def _check(data, x, t: float, bar, hint: str, warnings: bool = True,
+           describe: Callable[[np.ndarray], str] | None = None) -> None:
     """MuJoCo resets a simulation that blows up and carries on: its warnings must stop us
     (reported at the time and joint of MuJoCo's first warning, not from the reset state)."""
     warned = warnings and _mujoco_warned(data)
@@ -253,4 +263,60 @@ def _check(data, x, t: float, bar, hint: str, warnings: bool = True) -> None:
         bar.close()
         if warned:
             raise diagnostics.divergence(data.model, t, x.copy(), "check the parameters or try a smaller dt")
-        raise SimulationDiverged(t, x.copy(), hint)
+        raise SimulationDiverged(t, x.copy(), hint, detail="" if describe is None else describe(x))
+
+
+# --------------------------------------------------------------------------------------------
+# The full vehicle (docs/model.md §11.8): the same loop on the 23 coordinates, with the creep
+# and yaw-damper callbacks installed around it
+# --------------------------------------------------------------------------------------------
+
+def _run_full(sc: Scenario, progress: bool) -> Result:
+    """The full vehicle on the MuJoCo engine (``sim/mujoco/full_run.py``): :func:`_loop` on its
+    state, inside ``lateral_full.rolling`` (creep forces from the wheelsets' kinematics with the
+    lateral track, the yaw dampers' force states); then the analytic full run's Result fields."""
+    start = time.perf_counter()
+    if sc.integrator not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {sc.integrator!r}; valid: {', '.join(INTEGRATORS)}")
+    try:
+        fr = full_run.prepare(sc, INTEGRATORS[sc.integrator])
+    except mujoco.FatalError as exc:
+        raise diagnostics.MuJoCoFailed(0.0, np.zeros(46), str(exc), setup=True) from exc
+    lay, T = fr.lay, sc.n_steps
+    n = lay.state_qpos.size  # 23
+    X = np.zeros((T + 1, 2 * n))
+    defl, rate = np.zeros((T + 1, 4)), np.zeros((T + 1, 4))
+    U, Uf = np.zeros((T + 1, 4)), np.zeros((T + 1, 4))
+    sens = np.zeros((T + 1, fr.model.nsensordata))
+    dev = sc.make_device()
+    port = ControlPort(sc, dev, idle_every=T + 1)
+    names = [fr.model.joint(int(fr.model.dof_jntid[d])).name for d in lay.vehicle_dof]
+    by_joint = {d.joint: d for d in fr.vehicle.free_dofs}
+    dofs = [by_joint[j] for j in names]
+    r = _Run(fr.model, fr.data, lay, fr.wq, fr.wv, fr.wforce, fr.w1)
+    with lateral_full.rolling(fr.model, fr.contacts, fr.speed, track=fr.track):
+        try:
+            full_run.static_equilibrium(fr)
+        except mujoco.FatalError as exc:
+            raise diagnostics.MuJoCoFailed(0.0, np.zeros(2 * n), str(exc), setup=True) from exc
+        _loop(sc, r, dev, port, X, defl, rate, U, Uf, sens, progress,
+              describe=lambda x: full_diverged_detail(dofs, x, fr.speed))
+    port.finish()
+    q, qd = X[:, :n], X[:, n:]
+    centre = 0.5 * (fr.y_rail[:, 0::2] + fr.y_rail[:, 1::2])  # the track centreline per wheelset
+    viscous = dev.reported_force(rate)  # MuJoCo applies the viscous damper in the tendons
+    return Result(
+        t=np.arange(T + 1) * sc.dt, q=q, qd=qd,
+        qdd=lay.vehicle_acc_signs * sens[:, lay.vehicle_acc_sensors],
+        passenger=sens[:, lay.passenger_sensors], deflection=defl - lay.damper_rest_length,
+        deflection_rate=rate, force=U if viscous is None else viscous,
+        force_desired=port.force_desired, voltage_command=port.voltage_command, voltage=Uf,
+        rails=fr.w1, engine="mujoco", mode=sc.mode, dt=sc.dt,
+        wall_time=time.perf_counter() - start,
+        meta={"n_steps": T, "damper_substeps": dev.nsub, "wheelset_input": sc.wheelset_input,
+              "integrator": sc.integrator, "profile": sc.profile.description, "device": dev.name,
+              "mode_name": sc.name or sc.mode, "model": "full",
+              "lateral_profile": (None if sc.lateral_profile is None
+                                  else sc.lateral_profile.description)},
+        lateral=sens[:, fr.lateral_sensors], wheelset_lateral=q[:, fr.wheelset_y] - centre,
+        creep_force=fr.track.creep, lateral_rails=fr.y_rail)

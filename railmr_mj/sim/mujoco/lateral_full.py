@@ -45,7 +45,7 @@ from railmr_mj.model.vehicle_full import FullVehicleParams, full_vehicle, load_f
 from railmr_mj.sim.mujoco.builder import spec_from_vehicle
 from railmr_mj.sim.mujoco.contact_sites import WheelsetContact, wheelset_contact
 from railmr_mj.sim.mujoco.linearize import STEP_Q, STEP_QD
-from railmr_mj.sim.mujoco.wheel_rail import creep_forces, rolling_system
+from railmr_mj.sim.mujoco.wheel_rail import TrackInput, creep_forces, rolling_system
 
 __all__ = ["MaxwellBlocks", "LinearisedSystem", "FullModel", "full_model", "maxwell_forces",
            "rolling", "maxwell_blocks", "STEP_F"]
@@ -83,10 +83,11 @@ def maxwell_forces(model: mujoco.MjModel) -> Iterator[np.ndarray]:
 
 @contextlib.contextmanager
 def rolling(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], speed: float,
-            rails: np.ndarray | None = None) -> Iterator[None]:
-    """Both callbacks of the full vehicle: creep forces at ``speed`` (m/s; ``rails`` as in
-    :func:`~railmr_mj.sim.mujoco.wheel_rail.creep_forces`) and the yaw dampers' dynamics."""
-    with creep_forces(model, contacts, speed, rails), maxwell_forces(model):
+            rails: np.ndarray | None = None, track: TrackInput | None = None) -> Iterator[None]:
+    """Both callbacks of the full vehicle: creep forces at ``speed`` (m/s; ``rails`` or a time
+    run's ``track`` as in :func:`~railmr_mj.sim.mujoco.wheel_rail.creep_forces`) and the yaw
+    dampers' dynamics."""
+    with creep_forces(model, contacts, speed, rails, track), maxwell_forces(model):
         yield
 
 

@@ -21,6 +21,7 @@ rail acceleration across the step, ``w1ddot``, for second-order accuracy of the 
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 
@@ -37,6 +38,7 @@ from railmr_mj.sim.mujoco.builder import build_mjcf
 __all__ = [
     "Layout",
     "load_model",
+    "full_layout",
     "wheelset_qpos",
     "wheelset_map",
     "set_wheelsets",
@@ -192,6 +194,22 @@ def _layout(model: mujoco.MjModel, config: str, gravity: bool) -> Layout:
         vehicle_acc_signs=np.array(acc_sign), config=config, gravity=gravity,
         bending_qpos=bq, bending_dof=bd, floor_sensors=floor,
     )
+
+
+def full_layout(model: mujoco.MjModel, vehicle: Vehicle, config: str) -> Layout:
+    """The :class:`Layout` of a compiled full vehicle (docs/model.md §11.8): the vertical
+    model's (the full vehicle keeps its joints, damper tendons, motors and sensors by name), with
+    ``vehicle_qpos``/``vehicle_dof`` the 23 coordinates in the order of the full run's Result
+    (the nine of docs/model.md §1.1, then the lateral ones in the description's order) and no
+    bending chain: its lateral joints are coordinates, not hinges of a beam."""
+    base = _layout(model, config, False)
+    vertical = list(VEHICLE_JOINTS)
+    joints = vertical + [d.joint for d in vehicle.free_dofs if d.joint not in vertical]
+    qpos = np.array([model.jnt_qposadr[model.joint(n).id] for n in joints], dtype=int)
+    dof = np.array([model.jnt_dofadr[model.joint(n).id] for n in joints], dtype=int)
+    empty = np.zeros(0, dtype=int)
+    return dataclasses.replace(base, vehicle_qpos=qpos, vehicle_dof=dof, bending_qpos=empty,
+                               bending_dof=empty, floor_sensors=empty)
 
 
 def load_model(

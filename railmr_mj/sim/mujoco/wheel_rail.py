@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from typing import Iterator, NamedTuple, Sequence
+from typing import Iterator, NamedTuple, Protocol, Sequence
 
 import mujoco
 import numpy as np
@@ -69,7 +69,8 @@ from railmr_mj.sim.mujoco.contact_sites import WheelsetContact, add_contact_site
 from railmr_mj.sim.mujoco.linearize import free_matrices
 
 __all__ = ["LEFT", "RIGHT", "WheelsetContact", "BoundContact", "WheelForces", "add_contact_sites",
-           "bind", "wheel_forces", "apply_contact_forces", "creep_forces", "rolling_system"]
+           "bind", "wheel_forces", "apply_contact_forces", "TrackInput", "creep_forces",
+           "rolling_system"]
 
 LEFT, RIGHT = +1.0, -1.0  # s of the module docstring: the left wheel is at +b0
 
@@ -176,27 +177,48 @@ def _yaw(data: mujoco.MjData, site: int) -> float:
 
 def apply_contact_forces(model: mujoco.MjModel, data: mujoco.MjData,
                          contacts: Sequence[BoundContact], speed: float,
-                         target: np.ndarray, rails: np.ndarray | None = None) -> None:
+                         target: np.ndarray, rails: np.ndarray | None = None) -> list[float]:
     """Add every contact's wheel forces (:func:`wheel_forces`) to the generalised force
     ``target`` (nv,), each at its contact point (``mj_applyFT``), and the gravitational yaw
     moment k_gψ·ψ where it is given. ``rails`` (len(contacts), 2): each contact's left and
-    right rail lateral displacement (m); None: a perfect track."""
+    right rail lateral displacement (m); None: a perfect track.
+
+    Returns each contact's lateral force on its wheelset (N, world +y: both wheels' creep and
+    normal forces), the ``creep_force`` of a full-vehicle run."""
+    lateral = []
     for i, bound in enumerate(contacts):
         track = (0.0, 0.0) if rails is None else (float(rails[i, 0]), float(rails[i, 1]))
+        fy = 0.0
         for wf, sid in zip(wheel_forces(model, data, bound, speed, track), bound.sites):
             mujoco.mj_applyFT(model, data, np.array(wf.force), np.array(wf.moment),
                               data.site_xpos[sid], bound.body, target)
+            fy += wf.force[1]
+        lateral.append(fy)
         k_psi = bound.contact.gravitational_yaw_stiffness
         if k_psi:
             x = data.site_xmat[bound.sites[0]]
             moment = k_psi * _yaw(data, bound.sites[0]) * np.array([x[2], x[5], x[8]])
             mujoco.mj_applyFT(model, data, np.zeros(3), moment, data.site_xpos[bound.sites[0]],
                               bound.body, target)
+    return lateral
+
+
+class TrackInput(Protocol):
+    """Rails that move with time, read at every force evaluation: a time run's lateral track
+    (:class:`railmr_mj.sim.mujoco.full_run.LateralTrack`)."""
+
+    def rails(self, time: float) -> np.ndarray:
+        """Each contact's (left, right) rail lateral displacement (m, +y left) at ``time`` (s),
+        shape (contacts, 2)."""
+
+    def record(self, time: float, lateral: list[float]) -> None:
+        """The contacts' lateral forces (N) of the evaluation at ``time`` (s)."""
 
 
 @contextlib.contextmanager
 def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], speed: float,
-                 rails: np.ndarray | None = None) -> Iterator[tuple[BoundContact, ...]]:
+                 rails: np.ndarray | None = None,
+                 track: TrackInput | None = None) -> Iterator[tuple[BoundContact, ...]]:
     """Within the block, MuJoCo adds the creep forces of ``contacts`` at forward speed
     ``speed`` (m/s) to ``model``'s passive forces: in ``mj_forward``, every RK4 stage of
     ``mj_step`` and ``mjd_transitionFD``.
@@ -204,6 +226,9 @@ def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], spe
     ``rails`` (len(contacts), 2), if given, is read at every evaluation: each contact's left
     and right rail lateral displacement (m, +y left). A stepping loop writes it in place
     before each step (the rails held over the step, as the vertical wheelset inputs are).
+    ``track`` instead gives the rails at each evaluation's own time (``data.time``, which
+    MuJoCo's RK4 sets to each stage's) and is told the forces it produced: a time run's
+    lateral track, linear inside a step as the analytic engine's first-order hold.
 
     Installs a process-global passive callback and restores the one before it on exit; a
     different model is handed to that earlier callback (nested blocks for several models
@@ -215,14 +240,20 @@ def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], spe
     if rails is not None and np.shape(rails) != (len(bound), 2):
         raise ValueError(f"rails must be ({len(bound)}, 2), one (left, right) row per contact, "
                          f"got {np.shape(rails)}")
+    if rails is not None and track is not None:
+        raise ValueError("give the rails as an array or as a track input, not both")
     address = model._address
     previous = mujoco.get_mjcb_passive()
 
     def passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        if m._address == address:
+        if m._address != address:
+            if previous is not None:
+                previous(m, d)
+        elif track is None:
             apply_contact_forces(m, d, bound, speed, d.qfrc_passive, rails)
-        elif previous is not None:
-            previous(m, d)
+        else:
+            t = d.time
+            track.record(t, apply_contact_forces(m, d, bound, speed, d.qfrc_passive, track.rails(t)))
 
     mujoco.set_mjcb_passive(passive)
     try:
