@@ -31,11 +31,11 @@ def test_validate_full_json_passes_with_its_keys(report):
     names = [c["name"] for c in result["checks"]]
     assert names[0] == "eigenvalues (300 km/h)"
     assert sum(n.startswith("NRMSE") for n in names) == 2  # passive, passive-on: no controller
-    assert sum(n.startswith("RMS difference") for n in names) == len(validate_full.MODES)
+    assert sum(n.startswith("RMS difference") for n in names) == len(validate_full.VALIDATE_MODES)
     for c in result["checks"]:
         assert set(c) == {"name", "value", "tolerance", "passed", "detail"} and c["passed"]
         assert 0 < c["value"] < c["tolerance"]
-    assert [r["mode"] for r in result["rms"]] == list(validate_full.MODES)
+    assert [r["mode"] for r in result["rms"]] == list(validate_full.VALIDATE_MODES)
     for r in result["rms"]:
         assert set(r["analytic"]) == set(r["mujoco"]) == set(validate_full.SIGNALS)
         assert r["not_excited"] == []

@@ -37,7 +37,8 @@ from railmr_mj.sim.runspec import RunSpec
 from railmr_mj.sim.scenario import Result
 from railmr_mj.sim.simulate import simulate
 
-__all__ = ["SIGNALS", "SIGNAL_UNITS", "MODES", "SPEEDS_KMH", "EIG_TOL", "NRMSE_TOL", "RMS_TOL",
+__all__ = ["SIGNALS", "SIGNAL_UNITS", "VALIDATE_MODES", "SPEEDS_KMH", "EIG_TOL", "NRMSE_TOL",
+           "RMS_TOL",
            "DURATION", "Comparison", "compare_runs", "least_damping", "eigenvalue_checks", "time_domain_checks",
            "validate_full", "format_report"]
 
@@ -45,7 +46,7 @@ EIG_TOL = 1e-6
 NRMSE_TOL = 1e-2
 RMS_TOL = 5e-3
 ABSENT = 1e-9  # relative RMS below which a signal counts as not excited (as validate's)
-MODES = ("passive", "passive-on", "semiactive")
+VALIDATE_MODES = ("passive", "passive-on", "semiactive")
 SPEEDS_KMH = (200.0, 400.0)  # below the shipped vehicle's linear critical speed, 520.9 km/h
 DURATION = 5.0  # s of each time-domain run (each MuJoCo second costs ~2 s: docs/performance.md)
 SIGNALS = ("vertical", "lateral", "wheelset_y1", "wheelset_y2", "wheelset_y3", "wheelset_y4",
@@ -114,7 +115,7 @@ def compare_runs(a: Result, m: Result, settle: float) -> Comparison:
 def time_domain_checks(params_path: str | None, speeds_kmh: tuple[float, ...],
                        duration: float = DURATION, spectrum: str = "fra6",
                        level: float | None = None, seed: int = 1, dt: float = 5e-4,
-                       settle: float = 1.0, modes: tuple[str, ...] = MODES,
+                       settle: float = 1.0, modes: tuple[str, ...] = VALIDATE_MODES,
                        engine: str = "mujoco",
                        wheelset_input: str = "paper") -> tuple[list[Check], list[dict]]:
     """Run ``engine`` and the analytic reference on the same full-vehicle runs; return the

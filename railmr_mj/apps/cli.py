@@ -39,8 +39,8 @@ from railmr_mj.manifest import manifest
 from railmr_mj.messages import choice_hint, one_line
 from railmr_mj.model.analytic import build_matrices, modes, state_space
 from railmr_mj.model.params import DEFAULT_DAMPER, DEFAULT_VEHICLE, Params, ParamsError, load_params
-from railmr_mj.model.vehicle_full import load_full_params
 from railmr_mj.model.track import TrackError
+from railmr_mj.model.vehicle_full import load_full_params
 from railmr_mj.sim import bounds
 from railmr_mj.sim.mujoco.linearize import mujoco_modes
 from railmr_mj.sim.runspec import RunSpec
@@ -501,7 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=MODELS, default="vertical",
                    help="vertical (default: the 9-DOF vehicle's matrices, eigenvalues and runs) or "
                         "full (the full vehicle's eigenvalues and runs of modes "
-                        f"{', '.join(validate_full.MODES)} on both engines; docs/lateral.md)")
+                        f"{', '.join(validate_full.VALIDATE_MODES)} on both engines; docs/lateral.md)")
     p.add_argument("--speed-kmh", default=None, dest="speed_kmh", metavar="KMH[,KMH…]",
                    help="with --model full: the speeds, below the critical speed (default "
                         f"{','.join(f'{v:g}' for v in validate_full.SPEEDS_KMH)})")
