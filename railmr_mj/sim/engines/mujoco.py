@@ -248,7 +248,8 @@ def _next_control(port: ControlPort, k: int) -> int:
 
 def _rigid(x: np.ndarray) -> np.ndarray:
     """The controller's state [q; q̇] (18,) out of a run's (2n,): the nine coordinates, the
-    middle segment's for a flexible car body (its centre section, docs/model.md §9)."""
+    middle segment's for a flexible car body (its centre section, docs/model.md §9), the
+    vertical plane's for the full vehicle (whose state holds them first: ``full_layout``)."""
     n = x.size // 2
     return x if n == 9 else np.concatenate([x[:9], x[n:n + 9]])
 

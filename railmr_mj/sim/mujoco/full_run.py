@@ -75,11 +75,12 @@ class LateralTrack:
         self.creep = np.zeros((len(y), self.y.shape[1]))
 
     def rails(self, time: float) -> np.ndarray:
-        """(4, 2) rails at ``time`` (s), linear between the samples (held beyond the last)."""
-        s = time / self.dt
-        k = min(max(int(s), 0), self.last - 1) if self.last > 0 else 0
+        """(4, 2) rails at ``time`` (s), linear between the samples (continued beyond the last
+        step: RK4's last stage of the last step is at t_T itself)."""
         if self.last == 0:
             return self.y[0]
+        s = time / self.dt
+        k = min(max(int(s), 0), self.last - 1)
         return self.y[k] + (s - k) * self.slope[k]
 
     def record(self, time: float, lateral: list[float]) -> None:
