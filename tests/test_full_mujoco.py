@@ -12,6 +12,9 @@ acceleration at level 1 of fra5, 3.2e-3 at level 0.1.
 
 from __future__ import annotations
 
+import dataclasses
+
+import mujoco
 import numpy as np
 import pytest
 
@@ -19,6 +22,7 @@ from railmr_mj.analysis import validate_full
 from railmr_mj.apps.cli import EXIT_DIVERGED, main
 from railmr_mj.model.paper_level import paper_level
 from railmr_mj.sim.engines import ENGINES
+from railmr_mj.sim.mujoco.diagnostics import MuJoCoFailed
 from railmr_mj.sim.runspec import RunSpec
 from railmr_mj.sim.simulate import simulate
 
@@ -69,3 +73,23 @@ def test_an_unphysical_wheelset_is_a_one_line_divergence(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_DIVERGED
     assert len(err) == 1 and "diverged" in err[0] and "wheelset_1_y" in err[0], err
+
+
+def test_a_mujoco_error_is_a_python_exception_and_the_callbacks_are_restored(monkeypatch):
+    """A MuJoCo error in a step (``mujoco.FatalError``, injected in ``mj_step1``) becomes
+    ``MuJoCoFailed`` (a ``SimulationDiverged``: exit 3) at its step, and the run's process-global
+    creep and yaw-damper callbacks are uninstalled on the way out."""
+    sc = dataclasses.replace(SPEC, duration=0.01).scenario()
+    calls = {"n": 0}
+    step1 = mujoco.mj_step1
+
+    def failing(m, d):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise mujoco.FatalError("injected")
+        step1(m, d)
+
+    monkeypatch.setattr(mujoco, "mj_step1", failing)
+    with pytest.raises(MuJoCoFailed, match="MuJoCo failed in the step from t = 0.001 s: injected"):
+        simulate(sc, engine="mujoco")
+    assert mujoco.get_mjcb_passive() is None and mujoco.get_mjcb_act_dyn() is None
