@@ -21,6 +21,7 @@ from railmr_mj.messages import unknown_name
 from railmr_mj.model.params import Params
 
 from . import clipped_optimal, groundhook, hybrid, lyapunov, modal_skyhook, skyhook
+from .lateral_laws import LATERAL_LAWS
 from .base import Controller
 from .comfort_lqg import make as _comfort
 from .lqg import LQGController
@@ -184,6 +185,15 @@ register("ideal-semiactive", "comfort LQR on the true state, ideal semiactive de
          "Ideal semiactive (bound)", dict(color="magenta", lw=1.0, ls="-."),
          "railmr; the ideal semiactive damper of Karnopp et al. (1974) with the comfort LQR force",
          device="ideal-semiactive", reference=True, marker="8")(_true_state_comfort)
+
+
+# The lateral modes of the full vehicle (controllers/lateral_laws.py): their law acts on the
+# lateral devices (docs/lateral.md, "Semiactive lateral suspension"); their vertical part is the
+# passive viscous dampers, so to the vertical machinery (and on --model vertical) they are Passive.
+for _entry in LATERAL_LAWS.values():
+    register(_entry.name, _entry.description, _entry.label, _entry.style, _entry.citation,
+             scenario_mode="passive", device="viscous", reference=_entry.reference,
+             marker=_entry.marker)(None)
 
 
 def controller_names() -> tuple[str, ...]:

@@ -39,7 +39,17 @@ from typing import Any, Mapping
 import numpy as np
 
 from railmr_mj.model.analytic import assemble_rolling
-from railmr_mj.model.params import SECTIONS, Params, ParamsError, load_params, read_toml
+from railmr_mj.model.params import (
+    DAMPER_SETS,
+    DEFAULT_DAMPER,
+    SECTIONS,
+    Params,
+    ParamsError,
+    damper_path,
+    is_damper_file,
+    load_params,
+    read_toml,
+)
 from railmr_mj.model.second_order import SecondOrderSystem
 from railmr_mj.model.vehicle import (
     X_AXIS,
@@ -65,6 +75,8 @@ from railmr_mj.model.wheel_rail import WheelRailContact
 
 __all__ = [
     "LATERAL_DATA_FILE",
+    "LATERAL_DEVICE_KINDS",
+    "LateralDevices",
     "LateralParams",
     "FullVehicleParams",
     "load_full_params",
@@ -72,14 +84,74 @@ __all__ = [
     "SecondOrderSystemWithForces",
     "full_vehicle_system",
     "wheelset_lateral_body",
+    "with_devices",
+    "lateral_device_lines",
 ]
 
 LATERAL_DATA_FILE = "lateral_vehicle.toml"
 LATERAL_SECTION = "lateral"
+DEVICES_SECTION = "lateral_devices"
+# What sits in the secondary lateral positions and the yaw-damper positions (docs/lateral.md,
+# "Semiactive lateral suspension"): the passive dampers csy and the Maxwell yaw dampers; an MR
+# damper (or an ideal device) in each lateral position, the yaw dampers passive; or in both.
+LATERAL_DEVICE_KINDS = ("passive", "mr", "mr+yaw")
 # The sections that override the paper's keys (params.py validates them): the shipped file
 # holds [vehicle] and [geometry]; a user's may hold any (a bending car body, a damper set's keys).
 _PAPER_SECTIONS = tuple(SECTIONS)
 MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB, as params.py's
+
+
+@dataclass(frozen=True)
+class LateralDevices:
+    """The ``[lateral_devices]`` table: the devices in the secondary lateral (and yaw) positions
+    and the gains of the lateral laws (docs/lateral.md, "Semiactive lateral suspension").
+
+    Attributes
+    ----------
+    devices : {"passive", "mr", "mr+yaw"}
+        ``passive``: the viscous lateral dampers csy and the Maxwell yaw dampers (today's full
+        vehicle); ``mr``: an MR damper in each of the four secondary lateral positions (csy = 0
+        there); ``mr+yaw``: also one in each of the four yaw-damper positions (the Maxwell yaw
+        dampers removed; the MR damper acts on the line directly, no series stiffness).
+    damper : str
+        The MR damper set of the lateral devices (a ``--damper`` name or a damper file).
+    law : str
+        The lateral law when ``--mode`` is a vertical one: ``""`` (none: the lateral MR dampers at
+        0 V, at Vmax with ``--mode passive-on``), ``passive-off``, ``passive-on`` or a lateral
+        mode (``lateral-skyhook``, …). A lateral ``--mode`` takes precedence.
+    c_sky, c_ground : float
+        N·s/m per device: lateral skyhook and groundhook damping.
+    c_sway : float
+        N·s/m, modal skyhook on the car-body lateral velocity (total).
+    c_yaw : float
+        N·m·s/rad, modal skyhook on the car-body yaw rate (total).
+    velocity_corner : float
+        Hz, corner of the band-limited integration of the measured accelerations.
+    rate_floor : float
+        m/s, |δ̇| below which a device's rate has no usable sign.
+    force_weight : float
+        (m/s²)²/N², weight R/Q of the device forces in the ideal bounds' LQR objective.
+    """
+
+    devices: str = "passive"
+    damper: str = DEFAULT_DAMPER
+    law: str = ""
+    c_sky: float = 4.0e4
+    c_ground: float = 4.0e4
+    c_sway: float = 1.6e5
+    c_yaw: float = 1.3e7
+    velocity_corner: float = 0.2
+    rate_floor: float = 1.0e-5
+    force_weight: float = 1.0e-8
+
+    RULES = {**dict.fromkeys(["c_sky", "c_ground", "c_sway", "c_yaw", "velocity_corner",
+                              "rate_floor", "force_weight"], "positive")}
+    TEXT = ("devices", "damper", "law")
+
+    @property
+    def active(self) -> bool:
+        """Whether any lateral position holds a device (not the passive vehicle)."""
+        return self.devices != "passive"
 
 
 @dataclass(frozen=True)
@@ -102,6 +174,8 @@ class LateralParams:
     yaw_damping: float
     yaw_stiffness: float
     yaw_semi_spacing: float
+    # Not a key of [lateral]: the [lateral_devices] table (the default: today's passive vehicle).
+    devices: LateralDevices = LateralDevices()
 
     RULES = {
         **dict.fromkeys(["Icz", "Itz", "mw", "Iwz", "f11", "f22", "conicity", "rolling_radius",
@@ -119,8 +193,8 @@ class FullVehicleParams:
     lateral: LateralParams
 
 
-def _check(key: str, value: Any, rule: str, source: str) -> float:
-    where = f"{source}: [{LATERAL_SECTION}] {key}"
+def _check(key: str, value: Any, rule: str, source: str, section: str = LATERAL_SECTION) -> float:
+    where = f"{source}: [{section}] {key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParamsError(f"{where} must be a number, got {type(value).__name__}")
     try:
@@ -136,8 +210,37 @@ def _check(key: str, value: Any, rule: str, source: str) -> float:
     return x
 
 
-def _lateral(table: Mapping[str, Any], source: str) -> LateralParams:
-    keys = [f.name for f in fields(LateralParams)]
+def _devices(table: Mapping[str, Any], source: str) -> LateralDevices:
+    """The ``[lateral_devices]`` table over its defaults, checked (one-line ParamsError)."""
+    keys = [f.name for f in fields(LateralDevices)]
+    unknown = [k for k in table if k not in keys]
+    if unknown:
+        raise ParamsError(f"{source}: unknown key {unknown[0]!r} in [{DEVICES_SECTION}] "
+                          f"(valid: {', '.join(keys)})")
+    values: dict[str, Any] = {}
+    for k, v in table.items():
+        where = f"{source}: [{DEVICES_SECTION}] {k}"
+        if k in LateralDevices.TEXT:
+            if not isinstance(v, str):
+                raise ParamsError(f"{where} must be a string, got {type(v).__name__}")
+            values[k] = v
+        else:
+            values[k] = _check(k, v, LateralDevices.RULES[k], source, DEVICES_SECTION)
+    devices = LateralDevices(**values)
+    if devices.devices not in LATERAL_DEVICE_KINDS:
+        raise ParamsError(f"{source}: [{DEVICES_SECTION}] devices must be one of "
+                          f"{', '.join(LATERAL_DEVICE_KINDS)}, got {devices.devices!r}")
+    if is_damper_file(devices.damper):
+        damper_path(devices.damper)  # a missing file: one line naming it
+    elif devices.damper not in DAMPER_SETS:
+        raise ParamsError(f"{source}: [{DEVICES_SECTION}] damper must be one of "
+                          f"{', '.join(DAMPER_SETS)} or a damper file, got {devices.damper!r}")
+    return devices
+
+
+def _lateral(table: Mapping[str, Any], source: str,
+             devices: LateralDevices = LateralDevices()) -> LateralParams:
+    keys = [f.name for f in fields(LateralParams) if f.name != "devices"]
     unknown = [k for k in table if k not in keys]
     if unknown:
         raise ParamsError(f"{source}: unknown key {unknown[0]!r} in [{LATERAL_SECTION}] "
@@ -149,7 +252,7 @@ def _lateral(table: Mapping[str, Any], source: str) -> LateralParams:
     if not values["conicity"] < 1:
         raise ParamsError(f"{source}: [{LATERAL_SECTION}] conicity must be in (0, 1), "
                           f"got {values['conicity']!r}")
-    return LateralParams(**values)
+    return LateralParams(**values, devices=devices)
 
 
 def load_full_params(path: str | Path | None = None,
@@ -161,7 +264,8 @@ def load_full_params(path: str | Path | None = None,
     The sections of the paper's parameter file (``[vehicle]``, ``[geometry]``, …,
     ``[flexible_car_body]``) override its keys through
     :func:`railmr_mj.model.params.load_params` (the same names, units and checks);
-    ``[lateral]`` is :class:`LateralParams`; ``[source]`` is for people.
+    ``[lateral]`` is :class:`LateralParams`, ``[lateral_devices]`` its ``devices``
+    (:class:`LateralDevices`); ``[source]`` is for people.
 
     Raises
     ------
@@ -173,7 +277,7 @@ def load_full_params(path: str | Path | None = None,
     source = LATERAL_DATA_FILE
     layers = [] if path is None else [(str(path), read_toml(path))]
     layers += [("overrides", overrides)] if overrides else []
-    valid = _PAPER_SECTIONS + (LATERAL_SECTION,)
+    valid = _PAPER_SECTIONS + (LATERAL_SECTION, DEVICES_SECTION)
     for source, layer in layers:
         for section, table in layer.items():
             if section == "source":
@@ -183,7 +287,8 @@ def load_full_params(path: str | Path | None = None,
                                   f"(valid: {', '.join(valid)})")
             merged.setdefault(section, {}).update(table)
     merged.pop("source", None)
-    lateral = _lateral(merged.pop(LATERAL_SECTION, {}), source)
+    devices = _devices(merged.pop(DEVICES_SECTION, {}), source)
+    lateral = _lateral(merged.pop(LATERAL_SECTION, {}), source, devices)
     return FullVehicleParams(load_params(overrides=merged), lateral)
 
 
@@ -229,10 +334,10 @@ def _bodies(base: Vehicle, lat: LateralParams) -> tuple:
     return tuple(out)
 
 
-def _yaw_dampers(p: Params, lat: LateralParams) -> list[MaxwellDamper]:
-    """Per bogie and side, a longitudinal yaw damper at ±yaw_semi_spacing in the secondary plane
-    (hts above the bogie CG, hcs below the car CG), measured bogie minus car (−x) as the
-    secondary longitudinal springs are."""
+def _yaw_lines(p: Params, lat: LateralParams) -> list[tuple[str, Line]]:
+    """Per bogie and side, the line of a longitudinal yaw damper at ±yaw_semi_spacing in the
+    secondary plane (hts above the bogie CG, hcs below the car CG), measured bogie minus car
+    (−x) as the secondary longitudinal springs are."""
     v = p.vehicle
     h_secondary = p.geometry.wheel_radius + v.hwp + abs(v.htp) + v.hts
     out = []
@@ -242,9 +347,14 @@ def _yaw_dampers(p: Params, lat: LateralParams) -> list[MaxwellDamper]:
             line = Line(Attachment(TRUCK_BODY[t], (0.0, y, v.hts), "truck"),
                         Attachment(CAR_BODY, (x_t, y, -v.hcs), "car"),
                         (-X_AXIS[0], -X_AXIS[1], -X_AXIS[2]), (x_t, y, h_secondary))
-            out.append(MaxwellDamper(f"yaw_damper_{TRUCK_TAG[t]}{side}", "secondary", line,
-                                     lat.yaw_stiffness, lat.yaw_damping))
+            out.append((f"yaw_damper_{TRUCK_TAG[t]}{side}", line))
     return out
+
+
+def _yaw_dampers(p: Params, lat: LateralParams) -> list[MaxwellDamper]:
+    """The four Maxwell yaw dampers on :func:`_yaw_lines`."""
+    return [MaxwellDamper(name, "secondary", line, lat.yaw_stiffness, lat.yaw_damping)
+            for name, line in _yaw_lines(p, lat)]
 
 
 def _contacts(p: Params, lat: LateralParams) -> list[WheelRailContactElement]:
@@ -266,16 +376,43 @@ def full_vehicle(params: FullVehicleParams, config: str = "passive",
 
     The paper's vehicle for ``params.params`` (``config`` and ``wheelset_input`` as in
     :func:`~railmr_mj.model.vehicle_paper.paper_vehicle`), its elements first in their order,
-    then the yaw dampers (if ``yaw_damping`` > 0), then the four wheel–rail contacts.
+    then the yaw dampers (if ``yaw_damping`` > 0), then the four wheel–rail contacts. With
+    lateral devices (``params.lateral.devices``, :class:`LateralDevices`) the secondary lateral
+    dampers have csy = 0 (the devices act there, :func:`lateral_device_lines`), and with
+    ``mr+yaw`` the Maxwell yaw dampers are left out (devices on their lines instead).
     """
     p, lat = params.params, params.lateral
+    if lat.devices.active:  # MR dampers (or ideal devices) in the lateral positions: no csy there
+        p = p.replace("vehicle", csy=0.0)
     base = paper_vehicle(p, config, wheelset_input)
     elements = list(base.elements)
-    if lat.yaw_damping > 0:
+    if lat.yaw_damping > 0 and lat.devices.devices != "mr+yaw":
         elements += _yaw_dampers(p, lat)
     elements += _contacts(p, lat)
     return dataclasses.replace(base, name="full", bodies=_bodies(base, lat),
                                elements=tuple(elements))
+
+
+def with_devices(params: FullVehicleParams, devices: LateralDevices) -> FullVehicleParams:
+    """``params`` with other lateral devices."""
+    return dataclasses.replace(params, lateral=dataclasses.replace(params.lateral, devices=devices))
+
+
+def lateral_device_lines(params: FullVehicleParams) -> tuple[tuple[str, Line], ...]:
+    """(name, line) of each lateral device of ``params.lateral.devices``: the four secondary
+    lateral positions (per bogie and side, the lines of ``secondary_lateral_*``: δ = y_bogie −
+    y_car at the secondary plane, m), then with ``mr+yaw`` the four yaw-damper positions
+    (δ = x_bogie − x_car at ±yaw_semi_spacing, m); none for ``passive``."""
+    devices = params.lateral.devices
+    if not devices.active:
+        return ()
+    base = full_vehicle(params)
+    out = [(e.name.replace("secondary_lateral_", "lateral_device_"), e.line)
+           for e in base.elements if e.name.startswith("secondary_lateral_")]
+    if devices.devices == "mr+yaw":
+        out += [(name.replace("yaw_damper_", "yaw_device_"), line)
+                for name, line in _yaw_lines(params.params, params.lateral)]
+    return tuple(out)
 
 
 def _empty() -> np.ndarray:

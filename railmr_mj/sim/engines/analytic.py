@@ -40,6 +40,7 @@ from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.control_step import control_step
 from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, kernel_advance, kernel_force
 from railmr_mj.sim.engine_registry import register_engine
+from railmr_mj.sim.engines.analytic_lateral import lateral_plant, lateral_setup, run_devices
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 from railmr_mj.vocabulary import PASSENGER_POINTS
 
@@ -448,7 +449,9 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     :class:`FullPlant`'s state; then its Result (docs/model.md §11.7)."""
     start = time.perf_counter()
     p = sc.params
-    plant = full_plant(FullVehicleParams(p, sc.lateral), sc.config, sc.wheelset_input)
+    setup = lateral_setup(sc)  # None: the passive lateral positions (the run as it always was)
+    params = FullVehicleParams(p, sc.lateral if setup is None else setup.lateral)
+    plant = full_plant(params, sc.config, sc.wheelset_input)
     ss, S = plant.ss, plant.S
     n = S.shape[1]
     T, dt = sc.n_steps, sc.dt
@@ -476,29 +479,44 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     select[9:, n:2 * n] = rows9
     out = Outputs(np.ascontiguousarray(rows9 @ ss.Co), np.ascontiguousarray(rows9 @ ss.D),
                   np.ascontiguousarray(rows9 @ ss.H), select, rows9, np.zeros((4, n)), None)
-    ctl = port.compiled_loop()
+    trace, inputs = None, None
     try:
-        if ctl is None:
-            _loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)
+        if setup is not None:  # devices in the lateral positions (analytic_lateral.py)
+            minv = np.linalg.inv(assemble_rolling(plant.vehicle, p.vehicle.V).matrices.M)
+            lp = lateral_plant(params, plant.vehicle, ss, minv)
+            disc = discretize_foh(ss.A, lp.B, ss.G, dt)
+            trace = run_devices(sc, setup, lp, ss, disc, plant.outputs[9:14], (S, dev, port, out),
+                                t, X, U, Uf, W)
+            inputs = (np.hstack([U, trace.force]), lp.D)
         else:
-            _loop_compiled_control(sc, out, S, t, X, U, Uf, W, disc, dev, ctl, progress)
+            ctl = port.compiled_loop()
+            if ctl is None:
+                _loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)
+            else:
+                _loop_compiled_control(sc, out, S, t, X, U, Uf, W, disc, dev, ctl, progress)
     except SimulationDiverged as exc:
         detail = _diverged_detail(plant.vehicle, exc.state, n, p.vehicle.V)
         raise SimulationDiverged(exc.t, exc.state, "check the speed, the track level and the "
                                  "parameters", detail=detail) from None
     port.finish()
-    return _full_result(sc, plant, t, X, U, Uf, W, w1, y_rail, dev, port,
-                        time.perf_counter() - start)
+    res = _full_result(sc, plant, t, X, U, Uf, W, w1, y_rail, dev, port,
+                       time.perf_counter() - start, inputs)
+    if trace is not None:
+        res.meta["lateral_devices"] = f"{setup.lateral.devices.devices}: {trace.device}, {trace.law}"
+        res.meta["lateral_device_trace"] = trace
+    return res
 
 
 def _full_result(sc: Scenario, plant: FullPlant, t, X, U, Uf, W, w1, y_rail, dev, port,
-                 wall: float) -> Result:
-    """The Result of a finished full-vehicle run (fields of :class:`Result`)."""
+                 wall: float, inputs: tuple | None = None) -> Result:
+    """The Result of a finished full-vehicle run (fields of :class:`Result`); ``inputs`` =
+    (every input u (T+1, 4 + m), its D) of a run with lateral devices (their forces reach q̈)."""
     ss, S = plant.ss, plant.S
     n = S.shape[1]
     q, qd = X[:, :n], X[:, n:2 * n]
     rows = plant.outputs
-    y = X @ (rows @ ss.Co).T + U @ (rows @ ss.D).T + W @ (rows @ ss.H).T
+    u_all, d_all = (U, ss.D) if inputs is None else inputs
+    y = X @ (rows @ ss.Co).T + u_all @ (rows @ d_all).T + W @ (rows @ ss.H).T
     qdd, lateral, passenger = y[:, :9], y[:, 9:14], y[:, 14:18]
     centre = 0.5 * (y_rail[:, 0::2] + y_rail[:, 1::2])  # (T, 4) track centreline under each wheelset
     creep = np.empty((len(t), 4))

@@ -1,0 +1,231 @@
+"""The lateral laws of the full vehicle: semiactive and ideal devices in the secondary lateral
+(and yaw) positions (docs/lateral.md, "Semiactive lateral suspension").
+
+Each lateral device i acts on a line with elongation δ_i = J_i·q (m); its force U_i (N) loads the
+coordinates with J_iᵀ·U_i, so the power it delivers is U_i·δ̇_i and a dissipative device has
+U_i·δ̇_i ≤ 0. J_i splits into the car body's columns and the bogie's, δ̇_i = v_i + w_i with
+v_i = J_i,car·q̇ (the car end's velocity along the line) and w_i = J_i,bogie·q̇; U_i·v_i is the
+power into the car body, U_i·w_i the power into the bogie. The laws, as desired forces f_d (N):
+
+* **lateral skyhook** (``lateral-skyhook`` on–off, ``lateral-skyhook-continuous``):
+  f_d,i = −c_sky·v_i, a damper to the sky on the car body's velocity at each device (at each
+  bogie for the lateral devices, along the yaw-damper lines for the yaw devices);
+* **lateral groundhook** (``lateral-groundhook``): f_d,i = −c_ground·w_i, on the bogie's;
+* **modal skyhook** (``lateral-modal-skyhook``): the car-body forces F = −[c_sway·ẏ_c,
+  c_yaw·ψ̇_c] (N, N·m) shared among the devices by the least-norm f_d with G·f_d = F,
+  G = J[:, (y_c, ψ_c)]ᵀ (2 × m); continuous;
+* **ideal bounds** (``lateral-ideal-active``, ``lateral-ideal-semiactive``): f_d = −K·x, the LQR
+  of the full linear model on the true state x minimising E[|a_y|² + r·|U|²] (a_y the lateral
+  accelerations at the car centre and the passenger points, r = ``force_weight``), applied by an
+  ideal actuator or clipped to dissipative (the ``ideal-force`` and ``ideal-semiactive`` kernels).
+
+The realizable laws see what a vehicle measures: the accelerations of the car body's and the
+bogies' coordinates (m/s², rad/s²), integrated band-limited into velocities
+(:class:`controllers.velocity_estimate.BandLimitedIntegrator`), and turn f_d into MR voltages by
+the vertical laws' rule (:func:`controllers.velocity_kernel.voltages`: Vmax, or the voltage whose
+c1a + c1b·v gives |f_d|, where f_d·δ̇ < 0; else 0 V). They run in Python at the control rate,
+between the engine's steps (``railmr_mj/sim/engines/analytic_lateral.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, NamedTuple
+
+import numpy as np
+import scipy.linalg
+
+from .velocity_estimate import BandLimitedIntegrator
+from .velocity_kernel import VoltageLaw, voltages
+
+__all__ = ["LateralLawEntry", "LATERAL_LAWS", "FIXED", "LateralKinematics", "LateralVelocityLaw",
+           "LateralIdealLaw", "lqr_gain", "CITATION_LQR"]
+
+CITATION_SKY = ("Karnopp, Crosby & Harwood (1974), J. Eng. Ind. 96(2), 619–626, on the car body's "
+                "lateral motion as in Stribersky, Kienberger, Wagner & Müller (1998), Design and "
+                "evaluation of a semi-active damping system for rail vehicles, Veh. Syst. Dyn. 29(S1)")
+CITATION_GROUND = ("Valášek, Novák, Šika & Vaculín (1997), Veh. Syst. Dyn. 27(S1), 289–303, on the "
+                   "bogies' lateral motion")
+CITATION_MODAL = ("modal skyhook on car-body sway and yaw (Savaresi et al. (2010), §5; Orvnäs, "
+                  "Stichel & Persson (2011), Active lateral secondary suspension with H∞ control "
+                  "to improve ride comfort: simulations on a full-scale model, Veh. Syst. Dyn. 49(9))")
+CITATION_LQR = ("railmr; LQR on the true state of the full linear model (Anderson & Moore §3.4), "
+                "the ideal semiactive device of Karnopp et al. (1974)")
+
+# The fixed lateral commands: 0 V, Vmax.
+FIXED = {"passive-off": 0.0, "passive-on": 1.0}
+
+
+@dataclass(frozen=True)
+class LateralLawEntry:
+    """A lateral mode: registered in ``controllers.registry.MODES`` under ``name`` (its vertical
+    part the passive viscous dampers).
+
+    Attributes
+    ----------
+    name, description, label, citation : str
+    style : Mapping
+        Matplotlib line style, the mode's own colour.
+    marker : str
+        The mode's own marker.
+    kind : {"fixed", "skyhook", "groundhook", "modal", "ideal"}
+    continuous : bool
+        Continuous voltage law (else on–off).
+    fixed : str
+        For ``kind`` fixed: ``passive-off`` or ``passive-on``.
+    device : {"spencer-mr", "ideal-force", "ideal-semiactive"}
+        What sits in the lateral positions.
+    reference : bool
+        A bound (true state, ideal device).
+    """
+
+    name: str
+    description: str
+    label: str
+    citation: str
+    style: Mapping = field(default_factory=dict)
+    marker: str = ""
+    kind: str = "skyhook"
+    continuous: bool = False
+    fixed: str = ""
+    device: str = "spencer-mr"
+    reference: bool = False
+
+
+LATERAL_LAWS: dict[str, LateralLawEntry] = {e.name: e for e in (
+    LateralLawEntry("lateral-passive-off", "full model: lateral MR dampers at 0 V (vertical: "
+                    "viscous)", "Lateral Passive Off", "railmr", dict(color="lightsteelblue", lw=1.0),
+                    "1", kind="fixed", fixed="passive-off"),
+    LateralLawEntry("lateral-passive-on", "full model: lateral MR dampers at the maximum voltage "
+                    "(vertical: viscous)", "Lateral Passive On", "railmr",
+                    dict(color="sandybrown", lw=1.0), "2", kind="fixed", fixed="passive-on"),
+    LateralLawEntry("lateral-skyhook", "full model: two-state skyhook per lateral device on the "
+                    "car-body lateral velocity at it", "Lateral skyhook (on-off)", CITATION_SKY,
+                    dict(color="crimson", lw=1.0), "3", kind="skyhook"),
+    LateralLawEntry("lateral-skyhook-continuous", "full model: continuous lateral skyhook per "
+                    "device, force clipped to the damper's range", "Lateral skyhook (continuous)",
+                    CITATION_SKY, dict(color="darkslateblue", lw=1.0, ls="--"), "4", kind="skyhook",
+                    continuous=True),
+    LateralLawEntry("lateral-groundhook", "full model: two-state groundhook per lateral device on "
+                    "the bogie's lateral velocity", "Lateral groundhook", CITATION_GROUND,
+                    dict(color="darkkhaki", lw=1.0), "+", kind="groundhook"),
+    LateralLawEntry("lateral-modal-skyhook", "full model: skyhook on car-body sway and yaw, shared "
+                    "among the lateral devices", "Lateral modal skyhook", CITATION_MODAL,
+                    dict(color="orchid", lw=1.0), "x", kind="modal", continuous=True),
+    LateralLawEntry("lateral-ideal-active", "full model: lateral LQR on the true state, ideal "
+                    "force devices (bound)", "Lateral ideal active (bound)", CITATION_LQR,
+                    dict(color="silver", lw=1.0, ls=":"), "|", kind="ideal", device="ideal-force",
+                    reference=True),
+    LateralLawEntry("lateral-ideal-semiactive", "full model: lateral LQR on the true state, ideal "
+                    "semiactive devices (bound)", "Lateral ideal semiactive (bound)", CITATION_LQR,
+                    dict(color="deeppink", lw=1.0, ls="-."), "_", kind="ideal",
+                    device="ideal-semiactive", reference=True),
+)}
+
+
+class LateralKinematics(NamedTuple):
+    """The lateral devices on the measured coordinates (the car body's and bogies' s
+    coordinates, velocities r (s,) m/s, rad/s).
+
+    Attributes
+    ----------
+    car, bogie : np.ndarray
+        (m, s): v = car·r, w = bogie·r (m/s), δ̇ = v + w.
+    modal : np.ndarray
+        (m, 2) pseudo-inverse of G = J[:, (y_c, ψ_c)]ᵀ: the least-norm device forces per unit
+        car-body force (N/N) and moment (N/(N·m)).
+    sway, yaw : int
+        Indices of ẏ_c and ψ̇_c in r.
+    """
+
+    car: np.ndarray
+    bogie: np.ndarray
+    modal: np.ndarray
+    sway: int
+    yaw: int
+
+
+class LateralVelocityLaw:
+    """A realizable lateral law (module docstring): band-limited velocity estimate from the
+    measured accelerations, desired forces, MR voltages.
+
+    Parameters
+    ----------
+    entry : LateralLawEntry
+        Its kind and voltage rule.
+    kin : LateralKinematics
+    gains : object
+        ``c_sky``, ``c_ground``, ``c_sway``, ``c_yaw`` (N·s/m, N·m·s/rad), ``velocity_corner``
+        (Hz), ``rate_floor`` (m/s): the ``[lateral_devices]`` table.
+    vmax, c1a, c1b : float
+        The lateral damper set's Vmax (V) and low-rate damping c1a (N·s/m), c1b (N·s/(m·V)).
+    dt : float
+        Control step (s).
+    """
+
+    def __init__(self, entry: LateralLawEntry, kin: LateralKinematics, gains, vmax: float,
+                 c1a: float, c1b: float, dt: float) -> None:
+        if entry.kind not in ("skyhook", "groundhook", "modal"):
+            raise ValueError(f"{entry.name!r} is no velocity law")
+        self.entry, self.kin, self.gains, self.dt = entry, kin, gains, float(dt)
+        self.integrator = BandLimitedIntegrator(gains.velocity_corner, self.dt, kin.car.shape[1])
+        self.voltage = VoltageLaw(bool(entry.continuous), float(gains.rate_floor), float(vmax),
+                                  float(c1a), float(c1b))
+        m = kin.car.shape[0]
+        self.fd, self.v = np.zeros(m), np.zeros(m)
+
+    def reset(self) -> None:
+        self.integrator.reset()
+        self.fd[:] = 0.0
+        self.v[:] = 0.0
+
+    def desired(self, rates: np.ndarray) -> np.ndarray:
+        """f_d (N, (m,)) from the coordinate rates r (s,)."""
+        kind, g, kin = self.entry.kind, self.gains, self.kin
+        if kind == "skyhook":
+            return -g.c_sky * (kin.car @ rates)
+        if kind == "groundhook":
+            return -g.c_ground * (kin.bogie @ rates)
+        return kin.modal @ np.array([-g.c_sway * rates[kin.sway], -g.c_yaw * rates[kin.yaw]])
+
+    def step(self, accelerations: np.ndarray) -> np.ndarray:
+        """Voltages (V, (m,)) from the measured accelerations (s,) of one control step."""
+        r = self.integrator.step(accelerations)
+        self.fd[:] = self.desired(r)
+        rate = (self.kin.car + self.kin.bogie) @ r
+        voltages(self.voltage, self.fd, np.ascontiguousarray(rate), self.v)
+        return self.v.copy()
+
+
+class LateralIdealLaw:
+    """A bound: f_d = −K·x on the true state x (N, (m,)); the device is ideal."""
+
+    def __init__(self, gain: np.ndarray) -> None:
+        self.gain = np.ascontiguousarray(gain, dtype=float)
+        self.fd = np.zeros(self.gain.shape[0])
+
+    def reset(self) -> None:
+        self.fd[:] = 0.0
+
+    def step(self, state: np.ndarray) -> np.ndarray:
+        self.fd[:] = -(self.gain @ state)
+        return self.fd.copy()
+
+
+def lqr_gain(A: np.ndarray, B: np.ndarray, Cz: np.ndarray, Dz: np.ndarray, r: float) -> np.ndarray:
+    """K (m × N) of u = −K·x minimising ∫ (|z|² + r·|u|²) dt, z = Cz·x + Dz·u, for ẋ = A x + B u.
+
+    Q̄ = CzᵀCz, N = CzᵀDz, R̄ = DzᵀDz + r·I; P of the continuous Riccati equation with the cross
+    term; K = R̄⁻¹(BᵀP + Nᵀ). Raises ValueError when the design fails (A unstable and not
+    stabilisable: above the critical speed)."""
+    if not (math.isfinite(r) and r > 0):
+        raise ValueError(f"force weight must be > 0, got {r!r}")
+    q = Cz.T @ Cz
+    n = Cz.T @ Dz
+    rr = Dz.T @ Dz + r * np.eye(B.shape[1])
+    try:
+        p = scipy.linalg.solve_continuous_are(A, B, q, rr, s=n)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(f"the lateral LQR design failed ({exc})") from None
+    return np.linalg.solve(rr, B.T @ p + n.T)
