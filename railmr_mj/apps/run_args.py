@@ -113,7 +113,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="vehicle model: vertical (default, the paper's 9-DOF vehicle) or full (car "
                         "body, bogies and wheelsets with lateral and yaw motion on linear creep, "
                         "lateral track irregularities; analytic engine; laws designed on the 9-DOF "
-                        "model of its vertical plane; docs/model.md §11.7)")
+                        "model of its vertical plane; the lateral-* modes act on devices in its "
+                        "lateral positions, [lateral_devices] in --params; docs/model.md §11.7, "
+                        "docs/lateral.md)")
     p.add_argument("--params-sha256", metavar="HEX", default=None,
                    help="refuse to run unless the parameters (--params loaded, before --speed-kmh) have "
                         "this SHA-256: replay commands carry it")

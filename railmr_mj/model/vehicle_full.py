@@ -136,10 +136,10 @@ class LateralDevices:
     devices: str = "passive"
     damper: str = DEFAULT_DAMPER
     law: str = ""
-    c_sky: float = 4.0e4
-    c_ground: float = 4.0e4
-    c_sway: float = 1.6e5
-    c_yaw: float = 1.3e7
+    c_sky: float = 2.0e5
+    c_ground: float = 2.0e5
+    c_sway: float = 8.0e5
+    c_yaw: float = 6.5e7
     velocity_corner: float = 0.2
     rate_floor: float = 1.0e-5
     force_weight: float = 1.0e-8
