@@ -112,7 +112,7 @@ LATERAL_LAWS: dict[str, LateralLawEntry] = {e.name: e for e in (
                     dict(color="darkkhaki", lw=1.0), "+", kind="groundhook"),
     LateralLawEntry("lateral-modal-skyhook", "full model: skyhook on car-body sway and yaw, shared "
                     "among the lateral devices", "Lateral modal skyhook", CITATION_MODAL,
-                    dict(color="orchid", lw=1.0), "x", kind="modal", continuous=True),
+                    dict(color="orchid", lw=1.0), "$m$", kind="modal", continuous=True),
     LateralLawEntry("lateral-ideal-active", "full model: lateral LQR on the true state, ideal "
                     "force devices (bound)", "Lateral ideal active (bound)", CITATION_LQR,
                     dict(color="silver", lw=1.0, ls=":"), "|", kind="ideal", device="ideal-force",

@@ -21,9 +21,9 @@ from railmr_mj.messages import unknown_name
 from railmr_mj.model.params import Params
 
 from . import clipped_optimal, groundhook, hybrid, lyapunov, modal_skyhook, skyhook
-from .lateral_laws import LATERAL_LAWS
 from .base import Controller
 from .comfort_lqg import make as _comfort
+from .lateral_laws import LATERAL_LAWS
 from .lqg import LQGController
 from .true_state_lqr import make_comfort as _true_state_comfort
 

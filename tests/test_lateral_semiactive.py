@@ -2,7 +2,8 @@
 suspension"): devices in the secondary lateral and yaw positions, the lateral laws, their physics.
 
 Short runs (2 s at dt = 1e-3 s, 200 km/h, well below the linear critical speed of 520.9 km/h)
-on the default FRA class 6 track, built once per module."""
+on the default FRA class 6 track, built once per module (about 3.3 s single-core: the tests
+that read them are marked slow)."""
 
 from __future__ import annotations
 
@@ -47,6 +48,7 @@ def _power(res) -> np.ndarray:
     return (tr.force * tr.rate)[res.window(SETTLE)]
 
 
+@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
 def test_the_ideal_semiactive_device_never_injects_energy(runs):
     tr = runs["lateral-ideal-semiactive"].meta["lateral_device_trace"]
     p = tr.force * tr.rate
@@ -55,6 +57,7 @@ def test_the_ideal_semiactive_device_never_injects_energy(runs):
     assert tr.device == "ideal-semiactive" and len(tr.names) == 4
 
 
+@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
 def test_mr_lateral_dampers_dissipate_on_average(runs):
     for name in ("lateral-passive-off", "lateral-skyhook"):
         p = _power(runs[name])
@@ -64,11 +67,13 @@ def test_mr_lateral_dampers_dissipate_on_average(runs):
         assert np.all(np.clip(p, 0, None).sum(axis=0) < 0.02 * -np.clip(p, None, 0).sum(axis=0)), name
 
 
+@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
 def test_lateral_skyhook_beats_passive_off(runs):
     off, sky = _ay_rms(runs["lateral-passive-off"]), _ay_rms(runs["lateral-skyhook"])
     assert sky < 0.85 * off  # measured: 0.0594 against 0.0805 m/s² (−26 %; unweighted a_y, 1.5 s)
 
 
+@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
 def test_ideal_active_is_at_least_as_good_as_ideal_semiactive_on_its_objective(runs):
     r = load_full_params().lateral.devices.force_weight
 
@@ -82,6 +87,7 @@ def test_ideal_active_is_at_least_as_good_as_ideal_semiactive_on_its_objective(r
     assert objective(runs["lateral-ideal-semiactive"]) < objective(runs["lateral-passive-off"])
 
 
+@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
 def test_vertical_and_lateral_laws_run_together_with_yaw_devices(runs):
     res = runs["skyhook+lateral"]
     tr = res.meta["lateral_device_trace"]
@@ -120,3 +126,11 @@ def test_a_bad_lateral_devices_table_is_one_line(tmp_path):
     law.write_text('[lateral_devices]\nlaw = "sky"\n')
     with pytest.raises(ValueError, match=r"\[lateral_devices\] law must be one of"):
         simulate(RunSpec(mode="passive", params=str(law), **RUN))
+
+
+def test_a_lateral_mode_on_the_vertical_model_is_the_passive_run():
+    """The vertical model has no lateral devices: a lateral mode's vertical part, Passive."""
+    kw = dict(duration=0.3, settle=0.1, dt=1e-3, seed=2)
+    lat, passive = simulate(RunSpec(mode="lateral-skyhook", **kw)), simulate(RunSpec(mode="passive", **kw))
+    np.testing.assert_array_equal(lat.qdd, passive.qdd)
+    np.testing.assert_array_equal(lat.force, passive.force)

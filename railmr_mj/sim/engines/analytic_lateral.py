@@ -21,16 +21,29 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers.lateral_laws import FIXED, LATERAL_LAWS, LateralIdealLaw, LateralKinematics, \
-    LateralLawEntry, LateralVelocityLaw, lqr_gain
+from controllers.lateral_laws import (
+    FIXED,
+    LATERAL_LAWS,
+    LateralIdealLaw,
+    LateralKinematics,
+    LateralLawEntry,
+    LateralVelocityLaw,
+    lqr_gain,
+)
 from railmr_mj.model.analytic import StateSpace
 from railmr_mj.model.params import Params, load_params
 from railmr_mj.model.vehicle import Vehicle
 from railmr_mj.model.vehicle_full import FullVehicleParams, LateralParams, lateral_device_lines
 from railmr_mj.model.vehicle_kinematics import dof_index, line_rows
 from railmr_mj.model.vehicle_paper import CAR_BODY, TRUCK_BODY
-from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, Device, make_device, kernel_advance, \
-    kernel_force
+from railmr_mj.sim.devices import (
+    KERNEL_NONE,
+    KERNEL_PYTHON,
+    Device,
+    kernel_advance,
+    kernel_force,
+    make_device,
+)
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Scenario, SimulationDiverged
 
 __all__ = ["LATERAL_CONTROL_DT", "LateralSetup", "LateralPlant", "LateralTrace", "lateral_setup",
@@ -162,7 +175,6 @@ def _law(setup: LateralSetup, lp: LateralPlant, ss: StateSpace, lateral_rows: np
         return None
     if e.kind == "ideal":
         m = len(lp.names)
-        n = lp.J.shape[1]
         b_dev = lp.B[:, -m:]
         cz = lateral_rows @ ss.Co
         dz = lateral_rows @ lp.D[:, -m:]
