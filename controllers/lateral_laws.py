@@ -14,6 +14,10 @@ power into the car body, U_i·w_i the power into the bogie. The laws, as desired
 * **modal skyhook** (``lateral-modal-skyhook``): the car-body forces F = −[c_sway·ẏ_c,
   c_yaw·ψ̇_c] (N, N·m) shared among the devices by the least-norm f_d with G·f_d = F,
   G = J[:, (y_c, ψ_c)]ᵀ (2 × m); continuous;
+* **clipped optimal** (``lateral-clipped-optimal``): the ideal bounds' LQR force f_d = −K·x̂ on
+  a steady-state Kalman estimate x̂ of the full model's state from the measured accelerations
+  (the track's rail positions and rates as white process noise, :func:`estimator`), followed by
+  Dyke's rule: Vmax where (f_d − f)·f > 0, f the measured device force, else 0 V;
 * **ideal bounds** (``lateral-ideal-active``, ``lateral-ideal-semiactive``): f_d = −K·x, the LQR
   of the full linear model on the true state x minimising E[|a_y|² + r·|U|²] (a_y the lateral
   accelerations at the car centre and the passenger points, r = ``force_weight``), applied by an
@@ -40,7 +44,7 @@ from .velocity_estimate import BandLimitedIntegrator
 from .velocity_kernel import VoltageLaw, voltages
 
 __all__ = ["LateralLawEntry", "LATERAL_LAWS", "FIXED", "LateralKinematics", "LateralVelocityLaw",
-           "LateralIdealLaw", "lqr_gain", "CITATION_LQR"]
+           "LateralIdealLaw", "LateralClippedOptimal", "lqr_gain", "estimator", "CITATION_LQR"]
 
 CITATION_SKY = ("Karnopp, Crosby & Harwood (1974), J. Eng. Ind. 96(2), 619–626, on the car body's "
                 "lateral motion as in Stribersky, Kienberger, Wagner & Müller (1998), Design and "
@@ -50,6 +54,9 @@ CITATION_GROUND = ("Valášek, Novák, Šika & Vaculín (1997), Veh. Syst. Dyn. 
 CITATION_MODAL = ("modal skyhook on car-body sway and yaw (Savaresi et al. (2010), §5; Orvnäs, "
                   "Stichel & Persson (2011), Active lateral secondary suspension with H∞ control "
                   "to improve ride comfort: simulations on a full-scale model, Veh. Syst. Dyn. 49(9))")
+CITATION_CLIPPED = ("Dyke, Spencer, Sain & Carlson (1996), Modeling and control of magnetorheological "
+                    "dampers for seismic response reduction, Smart Mater. Struct. 5, 565–575; the "
+                    "LQR of the ideal bounds on a steady-state Kalman estimate of the full model")
 CITATION_LQR = ("railmr; LQR on the true state of the full linear model (Anderson & Moore §3.4), "
                 "the ideal semiactive device of Karnopp et al. (1974)")
 
@@ -69,7 +76,7 @@ class LateralLawEntry:
         Matplotlib line style, the mode's own colour.
     marker : str
         The mode's own marker.
-    kind : {"fixed", "skyhook", "groundhook", "modal", "ideal"}
+    kind : {"fixed", "skyhook", "groundhook", "modal", "ideal", "lqg"}
     continuous : bool
         Continuous voltage law (else on–off).
     fixed : str
@@ -113,6 +120,9 @@ LATERAL_LAWS: dict[str, LateralLawEntry] = {e.name: e for e in (
     LateralLawEntry("lateral-modal-skyhook", "full model: skyhook on car-body sway and yaw, shared "
                     "among the lateral devices", "Lateral modal skyhook", CITATION_MODAL,
                     dict(color="orchid", lw=1.0), "$m$", kind="modal", continuous=True),
+    LateralLawEntry("lateral-clipped-optimal", "full model: lateral LQR force on a Kalman estimate "
+                    "from the measured accelerations, Vmax·H((f_d − f)·f)", "Lateral clipped optimal",
+                    CITATION_CLIPPED, dict(color="seagreen", lw=1.0, ls="-."), "$c$", kind="lqg"),
     LateralLawEntry("lateral-ideal-active", "full model: lateral LQR on the true state, ideal "
                     "force devices (bound)", "Lateral ideal active (bound)", CITATION_LQR,
                     dict(color="silver", lw=1.0, ls=":"), "|", kind="ideal", device="ideal-force",
@@ -229,3 +239,74 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Cz: np.ndarray, Dz: np.ndarray, r: fl
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(f"the lateral LQR design failed ({exc})") from None
     return np.linalg.solve(rr, B.T @ p + n.T)
+
+
+class LateralClippedOptimal:
+    """Clipped-optimal law on a Kalman estimate (module docstring).
+
+    Parameters
+    ----------
+    gain : np.ndarray
+        K (m × N) of the LQR.
+    est : tuple
+        (Φe, Γe) of the discrete estimator x̂⁺ = Φe·x̂ + Γe·[u; y] (:func:`estimator`).
+    vmax : float
+        V.
+    """
+
+    def __init__(self, gain: np.ndarray, est: tuple[np.ndarray, np.ndarray], vmax: float) -> None:
+        self.gain = np.ascontiguousarray(gain, dtype=float)
+        self.phi, self.gamma = (np.ascontiguousarray(a) for a in est)
+        self.vmax = float(vmax)
+        self.x = np.zeros(self.phi.shape[0])
+        self.fd = np.zeros(self.gain.shape[0])
+
+    def reset(self) -> None:
+        self.x[:] = 0.0
+        self.fd[:] = 0.0
+
+    def step(self, accelerations: np.ndarray, inputs: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        """Voltages (V, (m,)) from the measured accelerations (s,), the plant's inputs u (N, the
+        vertical and lateral forces, all measured) and the lateral device forces f (N, (m,))."""
+        self.fd[:] = -(self.gain @ self.x)
+        v = np.where((self.fd - forces) * forces > 0.0, self.vmax, 0.0)
+        self.x = self.phi @ self.x + self.gamma @ np.concatenate([inputs, accelerations])
+        return v
+
+
+def _dare(a: np.ndarray, g: np.ndarray, h: np.ndarray, max_iter: int = 100) -> np.ndarray:
+    """X of X = aᵀXa − aᵀXb(r + bᵀXb)⁻¹bᵀXa + h with g = b r⁻¹ bᵀ, by the structure-preserving
+    doubling algorithm (Chu, Fan & Lin 2005): quadratic convergence, no Schur reordering (which
+    failed on this model's widely spread eigenvalues with single-threaded BLAS)."""
+    n = a.shape[0]
+    eye = np.eye(n)
+    for _ in range(max_iter):
+        w = np.linalg.solve(eye + g @ h, np.hstack([a, g]))
+        wa, wg = w[:, :n], w[:, n:]
+        h_next = h + a.T @ h @ wa
+        g, a = g + a @ wg @ a.T, a @ wa
+        if not np.all(np.isfinite(h_next)):
+            break
+        if np.linalg.norm(h_next - h) <= 1e-13 * np.linalg.norm(h_next):
+            return 0.5 * (h_next + h_next.T)
+        h = h_next
+    raise ValueError("the lateral Kalman design failed (the Riccati iteration did not converge)")
+
+
+def estimator(A: np.ndarray, B: np.ndarray, G: np.ndarray, Cm: np.ndarray, Dm: np.ndarray,
+              noise: float, sensor: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The steady-state Kalman predictor of ẋ = A x + B u + G ξ, y = Cm x + Dm u + ε sampled at
+    ``dt`` (s), with white ξ (intensity ``noise``·I, the rail inputs' units squared per Hz) and ε
+    (``sensor``·I, (m/s²)²/Hz): Φ, Γ the ZOH discretisation, Qd = noise·G·Gᵀ·dt, Rd = sensor/dt,
+    P of the filter's Riccati equation (:func:`_dare` on the dual), L = Φ·P·Cmᵀ(Cm·P·Cmᵀ + Rd)⁻¹.
+    Returns (Φe, Γe) with x̂⁺ = Φe·x̂ + Γe·[u; y]: Φe = Φ − L·Cm, Γe = [Γ − L·Dm, L]. Raises
+    ValueError when the design fails."""
+    n, k = A.shape[0], B.shape[1]
+    big = np.zeros((n + k, n + k))
+    big[:n, :n], big[:n, n:] = A, B
+    e = scipy.linalg.expm(big * dt)
+    phi, gam = e[:n, :n], e[:n, n:]
+    rd = sensor / dt
+    p = _dare(phi.T, Cm.T @ Cm / rd, noise * dt * (G @ G.T))
+    gain = phi @ p @ Cm.T @ np.linalg.inv(Cm @ p @ Cm.T + rd * np.eye(Cm.shape[0]))
+    return phi - gain @ Cm, np.hstack([gam - gain @ Dm, gain])

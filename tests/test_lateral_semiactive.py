@@ -2,7 +2,7 @@
 suspension"): devices in the secondary lateral and yaw positions, the lateral laws, their physics.
 
 Short runs (2 s at dt = 1e-3 s, 200 km/h, well below the linear critical speed of 520.9 km/h)
-on the default FRA class 6 track, built once per module (about 3.3 s single-core: the tests
+on the default FRA class 6 track, built once per module (about 4 s single-core: the tests
 that read them are marked slow)."""
 
 from __future__ import annotations
@@ -31,8 +31,8 @@ def _run(mode: str, params: str | None = None, **kw):
 def runs(tmp_path_factory):
     both = tmp_path_factory.mktemp("lateral") / "mr_yaw.toml"
     both.write_text('[lateral_devices]\ndevices = "mr+yaw"\nlaw = "lateral-skyhook"\n')
-    modes = ("lateral-passive-off", "lateral-skyhook", "lateral-ideal-active",
-             "lateral-ideal-semiactive")
+    modes = ("lateral-passive-off", "lateral-skyhook", "lateral-clipped-optimal",
+             "lateral-ideal-active", "lateral-ideal-semiactive")
     out = {m: _run(m) for m in modes}
     out["skyhook+lateral"] = _run("skyhook", str(both), duration=1.0)
     return out
@@ -48,7 +48,7 @@ def _power(res) -> np.ndarray:
     return (tr.force * tr.rate)[res.window(SETTLE)]
 
 
-@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
+@pytest.mark.slow  # the module's six runs: about 4 s single-core, once
 def test_the_ideal_semiactive_device_never_injects_energy(runs):
     tr = runs["lateral-ideal-semiactive"].meta["lateral_device_trace"]
     p = tr.force * tr.rate
@@ -57,9 +57,9 @@ def test_the_ideal_semiactive_device_never_injects_energy(runs):
     assert tr.device == "ideal-semiactive" and len(tr.names) == 4
 
 
-@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
+@pytest.mark.slow  # the module's six runs: about 4 s single-core, once
 def test_mr_lateral_dampers_dissipate_on_average(runs):
-    for name in ("lateral-passive-off", "lateral-skyhook"):
+    for name in ("lateral-passive-off", "lateral-skyhook", "lateral-clipped-optimal"):
         p = _power(runs[name])
         assert np.all(p.mean(axis=0) < 0), name
         # Spencer's hysteresis (its series spring k1 and Bouc–Wen z) gives back a little energy
@@ -67,13 +67,14 @@ def test_mr_lateral_dampers_dissipate_on_average(runs):
         assert np.all(np.clip(p, 0, None).sum(axis=0) < 0.02 * -np.clip(p, None, 0).sum(axis=0)), name
 
 
-@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
+@pytest.mark.slow  # the module's six runs: about 4 s single-core, once
 def test_lateral_skyhook_beats_passive_off(runs):
     off, sky = _ay_rms(runs["lateral-passive-off"]), _ay_rms(runs["lateral-skyhook"])
     assert sky < 0.85 * off  # measured: 0.0594 against 0.0805 m/s² (−26 %; unweighted a_y, 1.5 s)
+    assert _ay_rms(runs["lateral-clipped-optimal"]) < 0.85 * off  # measured: 0.0598 (−26 %)
 
 
-@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
+@pytest.mark.slow  # the module's six runs: about 4 s single-core, once
 def test_ideal_active_is_at_least_as_good_as_ideal_semiactive_on_its_objective(runs):
     r = load_full_params().lateral.devices.force_weight
 
@@ -87,7 +88,7 @@ def test_ideal_active_is_at_least_as_good_as_ideal_semiactive_on_its_objective(r
     assert objective(runs["lateral-ideal-semiactive"]) < objective(runs["lateral-passive-off"])
 
 
-@pytest.mark.slow  # the module's five runs: about 3.3 s single-core, once
+@pytest.mark.slow  # the module's six runs: about 4 s single-core, once
 def test_vertical_and_lateral_laws_run_together_with_yaw_devices(runs):
     res = runs["skyhook+lateral"]
     tr = res.meta["lateral_device_trace"]

@@ -131,6 +131,9 @@ class LateralDevices:
         m/s, |δ̇| below which a device's rate has no usable sign.
     force_weight : float
         (m/s²)²/N², weight R/Q of the device forces in the ideal bounds' LQR objective.
+    process_noise, sensor_noise : float
+        The clipped-optimal law's Kalman design: intensity of the white rail inputs (their units
+        squared per Hz) and of the acceleration sensors' noise ((m/s²)²/Hz).
     """
 
     devices: str = "passive"
@@ -143,9 +146,12 @@ class LateralDevices:
     velocity_corner: float = 0.2
     rate_floor: float = 1.0e-5
     force_weight: float = 1.0e-8
+    process_noise: float = 1.0
+    sensor_noise: float = 1.0e-2
 
     RULES = {**dict.fromkeys(["c_sky", "c_ground", "c_sway", "c_yaw", "velocity_corner",
-                              "rate_floor", "force_weight"], "positive")}
+                              "rate_floor", "force_weight", "process_noise", "sensor_noise"],
+                             "positive")}
     TEXT = ("devices", "damper", "law")
 
     @property

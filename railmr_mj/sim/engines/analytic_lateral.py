@@ -24,10 +24,12 @@ import numpy as np
 from controllers.lateral_laws import (
     FIXED,
     LATERAL_LAWS,
+    LateralClippedOptimal,
     LateralIdealLaw,
     LateralKinematics,
     LateralLawEntry,
     LateralVelocityLaw,
+    estimator,
     lqr_gain,
 )
 from railmr_mj.model.analytic import StateSpace
@@ -173,12 +175,18 @@ def _law(setup: LateralSetup, lp: LateralPlant, ss: StateSpace, lateral_rows: np
     e = setup.entry
     if e.kind == "fixed":
         return None
-    if e.kind == "ideal":
+    if e.kind in ("ideal", "lqg"):
         m = len(lp.names)
         b_dev = lp.B[:, -m:]
         cz = lateral_rows @ ss.Co
         dz = lateral_rows @ lp.D[:, -m:]
-        return LateralIdealLaw(lqr_gain(ss.A, b_dev, cz, dz, setup.lateral.devices.force_weight))
+        gain = lqr_gain(ss.A, b_dev, cz, dz, setup.lateral.devices.force_weight)
+        if e.kind == "ideal":
+            return LateralIdealLaw(gain)
+        t = setup.lateral.devices
+        est = estimator(ss.A, lp.B, ss.G, lp.measured @ ss.Co, lp.measured @ lp.D,
+                        t.process_noise, t.sensor_noise, LATERAL_CONTROL_DT)
+        return LateralClippedOptimal(gain, est, vmax)
     d = setup.damper.mr_damper
     return LateralVelocityLaw(e, lp.kin, setup.lateral.devices, vmax, d.c1a, d.c1b, LATERAL_CONTROL_DT)
 
@@ -244,7 +252,8 @@ def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSp
                 cmd = law.step(x)
             else:
                 acc = mcoef[0] @ x + mcoef[1] @ u_all + mcoef[2] @ W[k]
-                cmd = law.step(acc)
+                cmd = (law.step(acc, u_all, force[k]) if isinstance(law, LateralClippedOptimal)
+                       else law.step(acc))
         command[k] = cmd
         z[:nx] = x
         z[nx:nx + u_all.size] = u_all
