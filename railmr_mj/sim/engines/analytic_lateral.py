@@ -11,7 +11,7 @@ and each group of four lateral devices in their compiled kernels (``devices.kern
 ``kernel_force``), so a force takes effect from the next step, as everywhere. The vertical law
 runs through the run's :class:`~railmr_mj.sim.control_port.ControlPort` as on the vertical
 model; the lateral law (``controllers/lateral_laws.py``) every ``LATERAL_CONTROL_DT`` in Python.
-About 40 µs per step on the loaded 2-core machine: a 10 s run at dt = 5e-4 s in ~1 s.
+About 0.1 ms of CPU per step: a 10 s run at dt = 5e-4 s in about 2 s.
 """
 
 from __future__ import annotations
