@@ -8,6 +8,9 @@ that read them are marked slow)."""
 from __future__ import annotations
 
 import hashlib
+import importlib.util
+from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +19,7 @@ from controllers.lateral_laws import LATERAL_LAWS
 from railmr_mj import simulate
 from railmr_mj.apps.run_args import mode_help
 from railmr_mj.model.params import ParamsError
-from railmr_mj.model.vehicle_full import load_full_params
+from railmr_mj.model.vehicle_full import LateralDevices, load_full_params
 from railmr_mj.sim.runspec import RunSpec
 
 SETTLE = 0.5
@@ -112,10 +115,26 @@ def test_the_default_full_run_is_unchanged_bit_for_bit():
     assert "lateral_device_trace" not in res.meta
 
 
-def test_the_lateral_modes_are_registered_and_listed():
-    text = mode_help()
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def _reference():
+    spec = importlib.util.spec_from_file_location("docs_reference", DOCS / "_gen" / "reference.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_lateral_mode_and_key_is_documented():
+    """``--help`` and the generated CLI reference list every lateral mode; docs/lateral.md's
+    tables have a row for each mode and each [lateral_devices] key (a new one fails here)."""
+    cli = _reference().cli_markdown().split("\n## railmr run\n")[1].split("\n## railmr ")[0]
+    page = (DOCS / "lateral.md").read_text(encoding="utf-8")
     for name in LATERAL_LAWS:
-        assert name in text
+        assert name in mode_help() and name in cli, name
+        assert f"| `{name}` |" in page, name
+    for f in fields(LateralDevices):
+        assert f"| `{f.name}`" in page or f"`, `{f.name}` |" in page, f.name
 
 
 def test_a_bad_lateral_devices_table_is_one_line(tmp_path):
