@@ -29,6 +29,7 @@ from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.devices import KERNEL_PYTHON
 from railmr_mj.sim.engine_registry import register_engine
 from railmr_mj.sim.engines.analytic import full_diverged_detail
+from railmr_mj.sim.engines.analytic_lateral import lateral_setup
 from railmr_mj.sim.mujoco import chain, diagnostics, full_run, lateral_full, stepping
 from railmr_mj.sim.mujoco.linearize import mujoco_matrices
 from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_qpos
@@ -279,6 +280,9 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     start = time.perf_counter()
     if sc.integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {sc.integrator!r}; valid: {', '.join(INTEGRATORS)}")
+    if lateral_setup(sc) is not None:  # else the lateral devices would silently stay passive
+        raise ValueError("the lateral devices ([lateral_devices] devices or law) and the lateral-* "
+                         "modes run on the analytic engine only: use --engine analytic")
     try:
         fr = full_run.prepare(sc, INTEGRATORS[sc.integrator])
     except mujoco.FatalError as exc:
