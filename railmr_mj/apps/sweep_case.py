@@ -32,10 +32,27 @@ def simulate_case(case: Case):
     Returns (Result, Params used, every registered metric, t_start) (``tests/test_sweep.py``
     also checks the RMS values against ``railmr run --json`` bit for bit).
     """
+    _check_track_file(case)
     spec = case.runspec()
-    params = spec.load_params()
+    params = spec.load_params()  # refuses a parameter file whose values differ from the plan's
     res = simulate(spec.scenario(params), engine=spec.engine, progress=False)
     return res, params, res.metrics(t_start=spec.t_start), spec.t_start
+
+
+def _check_track_file(case: Case) -> None:
+    """A CSV track must be the file the sweep was planned with: on a cluster a worker reads it
+    at the client's path, and a copy that differs (or an edit during the sweep) would give
+    another run under the same id."""
+    if case.track_sha256 is None:
+        return
+    try:
+        digest = _sha256_file(Path(case.track))
+    except OSError as exc:
+        raise SweepError(f"track file {case.track} cannot be read here ({exc.strerror or exc}): "
+                         "every worker needs the sweep's files at the same paths") from None
+    if digest != case.track_sha256:
+        raise SweepError(f"track file {case.track} differs from the one the sweep was planned with "
+                         f"(SHA-256 {digest[:12]}…, planned {case.track_sha256[:12]}…)")
 
 
 def _failure(case: Case, exc: Exception, base: dict[str, Any], wall: float) -> dict[str, Any]:
