@@ -28,7 +28,7 @@ from .lqg import LQGController
 from .true_state_lqr import make_comfort as _true_state_comfort
 
 __all__ = ["ModeEntry", "MODES", "CONTROLLERS", "register", "make_controller", "CONTROL_DT",
-           "controller_names", "row_key"]
+           "controller_names", "row_key", "modes_for"]
 
 CONTROL_DT = 1e-3  # s, control rate of the semiactive controllers (1 kHz)
 
@@ -70,6 +70,9 @@ class ModeEntry:
         The law is designed on a model of the vehicle (the LQG family): with
         ``--design-model flexible`` (``RunSpec.design_model``) that model includes the car
         body's bending modes; the other modes have no design model and are unaffected.
+    models : tuple of str
+        The vehicle models (``RunSpec.model``) the mode means something on: the lateral modes
+        act on devices only the full vehicle has, so a vertical run refuses them.
     """
 
     name: str
@@ -84,6 +87,7 @@ class ModeEntry:
     reference: bool = False
     marker: str = ""
     model_based: bool = False
+    models: tuple[str, ...] = ("vertical", "full")
 
     @property
     def row(self) -> str:
@@ -101,7 +105,7 @@ def row_key(name: str) -> str:
 def register(name: str, description: str, label: str, style: Mapping | None = None,
              citation: str = "", scenario_mode: str = "controlled", device: str = "spencer-mr",
              reproduction: bool = False, reference: bool = False, marker: str = "",
-             model_based: bool = False):
+             model_based: bool = False, models: tuple[str, ...] = ("vertical", "full")):
     """Decorator: register a controller factory (or None, via ``register(...)(None)``)."""
     def wrap(factory: Factory | None) -> Factory | None:
         if name in MODES:
@@ -109,7 +113,8 @@ def register(name: str, description: str, label: str, style: Mapping | None = No
         if (factory is None) != (scenario_mode != "controlled"):
             raise ValueError(f"mode {name!r}: a controlled mode needs a factory, a fixed one none")
         MODES[name] = ModeEntry(name, description, label, dict(style or {}), citation, factory,
-                                scenario_mode, device, reproduction, reference, marker, model_based)
+                                scenario_mode, device, reproduction, reference, marker, model_based,
+                                tuple(models))
         return factory
     return wrap
 
@@ -189,11 +194,17 @@ register("ideal-semiactive", "comfort LQR on the true state, ideal semiactive de
 
 # The lateral modes of the full vehicle (controllers/lateral_laws.py): their law acts on the
 # lateral devices (docs/lateral.md, "Semiactive lateral suspension"); their vertical part is the
-# passive viscous dampers, so to the vertical machinery (and on --model vertical) they are Passive.
+# passive viscous dampers, so to the vertical machinery they are Passive; a vertical run
+# refuses them (models), since it has no lateral device for their law to act on.
 for _entry in LATERAL_LAWS.values():
     register(_entry.name, _entry.description, _entry.label, _entry.style, _entry.citation,
              scenario_mode="passive", device="viscous", reference=_entry.reference,
-             marker=_entry.marker)(None)
+             marker=_entry.marker, models=("full",))(None)
+
+
+def modes_for(model: str) -> tuple[str, ...]:
+    """The modes a run of vehicle model ``model`` (``vertical`` or ``full``) accepts."""
+    return tuple(n for n, e in MODES.items() if model in e.models)
 
 
 def controller_names() -> tuple[str, ...]:

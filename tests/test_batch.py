@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.registry import MODES
+from controllers.registry import MODES, modes_for
 from railmr_mj.sim.control_step import plain
 from railmr_mj.sim.engines.analytic_batch import BatchError, batch_refusal, batchable, run_batch
 from railmr_mj.sim.runspec import RunSpec
@@ -47,7 +47,7 @@ def _specs(mode, seeds=(1, 2, 3), **kw):
     return [RunSpec(level="paper", mode=mode, duration=0.5, settle=0.1, seed=s, **kw) for s in seeds]
 
 
-@pytest.mark.parametrize("mode", list(MODES))
+@pytest.mark.parametrize("mode", modes_for("vertical"))
 def test_every_mode_batches_bit_for_bit_or_says_why_not(mode):
     """Every registered mode on the Spencer dampers batches, bit for bit the single runs (and
     each controller ends in the state its single run leaves); the bounds on an ideal device are

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from controllers.lateral_laws import LATERAL_LAWS
+from controllers.registry import modes_for
 from railmr_mj import simulate
 from railmr_mj.apps.run_args import mode_help
 from railmr_mj.model.params import ParamsError
@@ -148,9 +149,11 @@ def test_a_bad_lateral_devices_table_is_one_line(tmp_path):
         simulate(RunSpec(mode="passive", params=str(law), **RUN))
 
 
-def test_a_lateral_mode_on_the_vertical_model_is_the_passive_run():
-    """The vertical model has no lateral devices: a lateral mode's vertical part, Passive."""
-    kw = dict(duration=0.3, settle=0.1, dt=1e-3, seed=2)
-    lat, passive = simulate(RunSpec(mode="lateral-skyhook", **kw)), simulate(RunSpec(mode="passive", **kw))
-    np.testing.assert_array_equal(lat.qdd, passive.qdd)
-    np.testing.assert_array_equal(lat.force, passive.force)
+def test_a_lateral_mode_on_the_vertical_model_is_refused():
+    """The vertical model has no lateral devices for the law to act on: one line naming the
+    model it needs, not a Passive run under the lateral mode's name."""
+    with pytest.raises(ValueError, match="add --model full") as exc:
+        RunSpec(mode="lateral-skyhook", duration=0.3)
+    assert "\n" not in str(exc.value)
+    assert "lateral-skyhook" not in modes_for("vertical") and "lateral-skyhook" in modes_for("full")
+    assert "passive" in modes_for("vertical") and "passive" in modes_for("full")

@@ -5,16 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.registry import MODES
+from controllers.registry import MODES, modes_for
 from railmr_mj import numba_cache
 from railmr_mj.apps import cli, precompile
 from railmr_mj.sim.engines import ENGINES
 
 
 def test_warm_runs_cover_every_mode_on_every_engine_and_the_other_paths():
-    runs = precompile.warm_runs(list(MODES), list(ENGINES))
+    vertical = modes_for("vertical")  # the lateral modes run these modes' kernels
+    runs = precompile.warm_runs(list(vertical), list(ENGINES))
     plain = {(r.engine, r.mode) for r in runs if r.path == "compiled"}
-    assert plain == {(e, m) for e in ENGINES for m in MODES}
+    assert plain == {(e, m) for e in ENGINES for m in vertical}
     assert len(runs) == len(set(runs)) and {r.path for r in runs} == set(precompile.PATHS)
     controlled = {m for m, entry in MODES.items() if entry.factory is not None}
     for path in ("port", "python"):

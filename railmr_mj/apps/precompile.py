@@ -26,7 +26,7 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable, TextIO
 
-from controllers.registry import MODES
+from controllers.registry import MODES, modes_for
 from railmr_mj import numba_cache
 from railmr_mj.model import damper_replay
 from railmr_mj.model.dampers import library as damper_library
@@ -112,7 +112,7 @@ def compile_kernels(jobs: int | None = None, progress: Callable[[str], None] | N
     if numba_cache.is_warm() and not force:
         return 0.0
     t0 = time.perf_counter()
-    runs = warm_runs(list(MODES), list(ENGINES))
+    runs = warm_runs(list(modes_for("vertical")), list(ENGINES))  # the lateral modes' kernels are these
     jobs = max(1, min(jobs or 1, len(runs)))
     if jobs == 1:
         for i, run in enumerate(runs, 1):

@@ -147,6 +147,10 @@ class RunSpec:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(unknown_name("--mode", self.mode, MODES))
+        if self.model not in MODES[self.mode].models:
+            raise ValueError(f"--mode {self.mode} acts on devices of the "
+                             f"{' or '.join(MODES[self.mode].models)} vehicle model only: add "
+                             f"--model {MODES[self.mode].models[0]}")
         if not self.duration > 0:
             raise ValueError(f"--duration must be > 0 s, got {self.duration}")
         if self.speed_kmh is not None and not self.speed_kmh > 0:
