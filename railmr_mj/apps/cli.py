@@ -25,6 +25,7 @@ from railmr_mj.apps.comfort_table import comfort_table
 from railmr_mj.apps.export import add_export, export_run
 from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.results_frame import run_frame
+from railmr_mj.apps.sweep_case import comfort_notes
 from railmr_mj.apps.run_args import (
     add_common,
     add_damper,
@@ -126,13 +127,8 @@ def run_report(spec: RunSpec, res: Result, params: Params) -> dict:
 
 
 def _comfort_notes(span: float, res: Result) -> list[str]:
-    """The comfort notes of a run: the vertical ones, and with a lateral acceleration (the full
-    model) the lateral ones instead of the note that there is none."""
-    notes = comfort.notes(span)
-    if res.lateral is None:
-        return notes
-    # The full model has the lateral part whose absence comfort.notes' first note states.
-    return notes[1:] + comfort_lateral.lateral_notes(span)
+    """The comfort notes of a run (a sweep's summary.json holds the same: ``sweep_case.comfort_notes``)."""
+    return comfort_notes(span, res)
 
 
 def _level_label(spec: RunSpec) -> str | None:

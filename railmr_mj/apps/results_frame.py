@@ -24,7 +24,7 @@ import pandas as pd
 
 from railmr_mj.analysis.metrics import METRICS
 from railmr_mj.apps.compare_spec import PASSIVE_BEST
-from railmr_mj.apps.sweep_files import column_types
+from railmr_mj.apps.sweep_files import MODEL_COLUMN, column_types
 from railmr_mj.sim.runspec import RunSpec
 
 __all__ = ["load_results", "frame_from_rows", "run_frame", "table_units", "ResultsError", "COMPARE_FILE",
@@ -53,7 +53,7 @@ def table_units() -> dict[str, str]:
 def _typed(df: pd.DataFrame) -> pd.DataFrame:
     """``df`` with the table's dtypes; a column the registry does not know (an old folder's, or
     a metric not registered in this process) becomes float when it is numeric, else string."""
-    types = column_types()
+    types = column_types(model=True)  # a full-model table's model column is a string
     out = {}
     for col in df.columns:
         kind = types.get(col)
@@ -87,16 +87,17 @@ RUN_OMITTED = ("run_id", "status", "error", "run_dir")  # a sweep's bookkeeping,
 def run_frame(spec: RunSpec, speed_m_s: float, metrics: Mapping[str, float], wall_time_s: float) -> pd.DataFrame:
     """The one-row table of a ``railmr run``: a sweep row's columns but its bookkeeping
     (:data:`RUN_OMITTED`); ``speed_kmh`` is the speed used (``speed_m_s``, m/s, × 3.6) and
-    ``level`` the resolved one."""
+    ``level`` the resolved one; a full-model run's also has the ``model`` column, as its sweep
+    row would."""
     row: dict[str, Any] = {
         "mode": spec.mode, "track": spec.track, "level": spec.resolved_level(),
         "speed_kmh": 3.6 * speed_m_s, "seed": spec.seed, "duration": spec.duration,
         "engine": spec.engine, "dt": spec.dt, "params": spec.params, "settle": spec.settle,
         "wheelset_input": spec.wheelset_input, "sensor_noise": spec.sensor_noise,
-        "damper": spec.damper, "vehicle": spec.vehicle}
+        "damper": spec.damper, "vehicle": spec.vehicle, MODEL_COLUMN: spec.model}
     row.update({m.column: metrics.get(m.name) for m in METRICS.values()})
     row["wall_time_s"] = wall_time_s
-    columns = [c for c in column_types() if c not in RUN_OMITTED]
+    columns = [c for c in column_types(model=spec.model != "vertical") if c not in RUN_OMITTED]
     return frame_from_rows([{c: row.get(c) for c in columns}])
 
 

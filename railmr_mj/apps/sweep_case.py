@@ -14,16 +14,28 @@ import traceback
 from pathlib import Path
 from typing import Any, Sequence
 
+from railmr_mj.analysis import comfort_lateral
 from railmr_mj.analysis.comfort import comfort_block
-from railmr_mj.analysis.comfort import notes as comfort_notes
+from railmr_mj.analysis.comfort import notes as vertical_notes
 from railmr_mj.analysis.metrics import metric_units, rms_group
 from railmr_mj.apps.run_args import CommandError, parse_run_command
 from railmr_mj.apps.sweep_spec import Case, SweepError, _sha256_file
 from railmr_mj.manifest import manifest
-from railmr_mj.model.params import load_params
+from railmr_mj.sim.scenario import Result
 from railmr_mj.sim.simulate import simulate
 
-__all__ = ["simulate_case", "execute_case", "replay"]
+__all__ = ["simulate_case", "execute_case", "replay", "comfort_notes"]
+
+
+def comfort_notes(span: float, result: Result) -> list[str]:
+    """The comfort notes of a run evaluated over ``span`` s (``railmr run``'s and a sweep's
+    ``comfort_notes``): the vertical ones, and with a lateral acceleration (the full model) the
+    lateral ones instead of the note that there is none."""
+    notes = vertical_notes(span)
+    if result.lateral is None:
+        return notes
+    # The full model has the lateral part whose absence the first vertical note states.
+    return notes[1:] + comfort_lateral.lateral_notes(span)
 
 
 def simulate_case(case: Case):
@@ -69,7 +81,7 @@ def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
                    case.command(), wall)
     return {**base, "status": "ok", "rms": rms_group(metrics), "metrics": metrics,
             "units": metric_units(metrics), "comfort": comfort_block(metrics),
-            "comfort_notes": comfort_notes(res.t[-1] - t_start), "rms_from_s": t_start, "speed_m_s": params.vehicle.V,
+            "comfort_notes": comfort_notes(res.t[-1] - t_start, res), "rms_from_s": t_start, "speed_m_s": params.vehicle.V,
             "profile": res.meta.get("profile"), "wall_time_s": wall, "manifest": man}
 
 
@@ -94,8 +106,7 @@ def replay(command: Sequence[str]) -> dict[str, Any]:
                 engine=spec.engine, dt=float(spec.dt), params=params_path,
                 settle=float(spec.settle), wheelset_input=spec.wheelset_input,
                 sensor_noise=float(spec.sensor_noise),
-                params_sha256=spec.params_sha256 or load_params(params_path, damper=spec.damper,
-                                                                vehicle=spec.vehicle).digest(),
+                params_sha256=spec.params_sha256 or spec.file_params(params_path).digest(),
                 track_sha256=track_sha, device=spec.device, damper=spec.damper,
-                length_unit=spec.length_unit, vehicle=spec.vehicle)
+                length_unit=spec.length_unit, vehicle=spec.vehicle, model=spec.model)
     return execute_case(case.to_dict())

@@ -22,6 +22,7 @@ from railmr_mj.apps.sweep_run import run_sweep
 from railmr_mj.apps.sweep_spec import ENGINES, SPEC_KEYS, SweepSpec
 from railmr_mj.model.analytic import WHEELSET_INPUTS
 from railmr_mj.model.track_level import SPELLINGS
+from railmr_mj.sim.scenario import MODELS
 
 __all__ = ["add_arguments", "spec_from_args", "cmd_sweep"]
 
@@ -51,6 +52,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_damper(p, default=None)
     add_vehicle(p, default=None)
     add_design_model(p, default=None)
+    p.add_argument("--model", choices=MODELS, default=None,
+                   help="vehicle model of every run: vertical (default, the paper's 9-DOF vehicle) or "
+                        "full (with lateral dynamics, as railmr run --model full: analytic engine, its "
+                        "own vehicle and the default damper set; the table gains a model column and "
+                        "the lateral metrics' values). One model per sweep: sweep each into its own "
+                        "--out (docs/lateral.md)")
     p.add_argument("--out", default="out", metavar="DIR", help="output directory (default out)")
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", dest="dask_scheduler",

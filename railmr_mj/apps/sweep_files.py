@@ -4,7 +4,7 @@ One job: read and write ``<out>/runs/<id>/summary.json`` and ``error.json`` (ato
 verified, :mod:`railmr_mj.apps.atomic_io`: an interrupted sweep loses at most the runs in
 flight), decide from them which cases are finished, read back ``sweep.json``'s cases, and write
 ``results.csv`` and ``results.parquet`` (one row per case, one column per run parameter and per
-registered metric).
+registered metric; a table of full-vehicle runs also the ``model`` column).
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from railmr_mj.apps.sweep_spec import Case, SweepSpec
 from railmr_mj.jsonable import dumps
 
 __all__ = ["atomic_write", "write_outcome", "read_json", "finished_summary", "table_row",
-           "column_types", "write_tables", "previous_cases", "run_folder", "is_finished"]
+           "column_types", "has_model_column", "write_tables", "previous_cases", "run_folder", "is_finished",
+           "MODEL_COLUMN"]
 
 
 def atomic_write(path: Path, text: str) -> None:
@@ -90,15 +91,34 @@ _RUN_COLUMN_TYPES = {
 }
 
 
-def column_types() -> dict[str, str]:
-    """Columns of results.csv/parquet: the run's parameters, then every registered metric."""
-    return {**_RUN_COLUMN_TYPES, **{m.column: "float64" for m in METRICS.values()},
+MODEL_COLUMN = "model"  # the vehicle model of a row (Case.model), in tables of full-model runs
+VERTICAL = "vertical"  # the model of a row without one (every run before the full model)
+
+
+def column_types(model: bool = False) -> dict[str, str]:
+    """Columns of results.csv/parquet: the run's parameters, then every registered metric
+    (those of the full vehicle, empty in a vertical run's row, included: the registry's).
+    ``model``: also the :data:`MODEL_COLUMN` after ``vehicle``, which a table has when it holds
+    a run of another model than ``vertical`` (:func:`has_model_column`), so a vertical study's
+    table keeps the columns it had."""
+    runs = dict(_RUN_COLUMN_TYPES)
+    if model:
+        runs[MODEL_COLUMN] = "string"
+    return {**runs, **{m.column: "float64" for m in METRICS.values()},
             "wall_time_s": "float64", "run_dir": "string"}
 
 
+def has_model_column(rows: list[dict[str, Any]]) -> bool:
+    """Whether a table of ``rows`` has the :data:`MODEL_COLUMN`: one of them is a run of another
+    model than ``vertical`` (a row without the key is a vertical run's)."""
+    return any(r.get(MODEL_COLUMN, VERTICAL) != VERTICAL for r in rows)
+
+
 def write_tables(rows: list[dict[str, Any]], out: Path) -> tuple[Path, Path]:
-    """results.csv and results.parquet from ``rows``, each atomic and verified."""
-    types = column_types()
+    """results.csv and results.parquet from ``rows``, each atomic and verified (with the
+    :data:`MODEL_COLUMN` when a row is of another model than ``vertical``)."""
+    types = column_types(has_model_column(rows))
+    rows = [{MODEL_COLUMN: VERTICAL, **r} if MODEL_COLUMN in types else r for r in rows]
     columns = tuple(types)
     csv_path, pq_path = out / "results.csv", out / "results.parquet"
     text = io.StringIO(newline="")

@@ -46,7 +46,7 @@ from railmr_mj.apps.sweep_pool import run_pool
 from railmr_mj.apps.sweep_spec import Case, SweepError, SweepSpec
 from railmr_mj.manifest import manifest
 from railmr_mj.messages import one_line, unknown_name
-from railmr_mj.model.params import ParamsError, load_params
+from railmr_mj.model.params import ParamsError
 from railmr_mj.model.track import TrackError
 
 __all__ = ["SweepReport", "run_sweep", "run_cases", "preflight", "MAX_WORKERS_PER_CORE"]
@@ -216,7 +216,7 @@ def _start(spec: SweepSpec, out: Path, existing: str) -> tuple[list[Case], list[
     (out / "runs").mkdir(parents=True, exist_ok=True)
     ids = {c.run_id for c in cases}
     table = [c for c in previous_cases(out) if c.run_id not in ids] + cases
-    params = load_params(spec.params, damper=spec.damper, vehicle=spec.vehicle)
+    params = spec.file_params()  # the full vehicle's own with model full
     sweep_man = manifest(spec.to_dict(), spec.engine, params, None, None, spec.dt, None, None)
     atomic_write(out / "sweep.json", json.dumps(
         {"spec": spec.to_dict(), "runs": [c.run_id for c in cases], "manifest": sweep_man,
@@ -243,7 +243,9 @@ def _recorded_specs(out: Path, new: dict[str, Any], existing: str) -> list[dict[
         raise StudyMismatch(f"{out} holds a comparison (compare_spec.json), not a sweep; nothing was "
                             f"run. Give --replace to move it aside into {out}/previous-<time>/, or "
                             "another --out")
-    raise StudyMismatch(mismatch_message(out, "sweep", differing_keys(specs[-1], new, _SHOWN),
+    # A vertical sweep's spec has no model key (SweepSpec.to_dict): name it in the message.
+    old_spec, new_spec = ({"model": "vertical", **s} for s in (specs[-1], new))
+    raise StudyMismatch(mismatch_message(out, "sweep", differing_keys(old_spec, new_spec, _SHOWN),
                                          " (the table then lists the runs of both)"))
 
 

@@ -32,7 +32,6 @@ from railmr_mj.model.params import (
     damper_path,
     is_damper_file,
     is_vehicle_file,
-    load_params,
     vehicle_path,
 )
 from railmr_mj.model.track import LENGTH_UNITS, SPECTRA
@@ -40,6 +39,7 @@ from railmr_mj.model.track_level import LevelError, describe_level, parse_level,
 from railmr_mj.sim.bounds import check_seed
 from railmr_mj.sim.engines import ENGINES
 from railmr_mj.sim.runspec import RunSpec
+from railmr_mj.sim.scenario import MODELS
 
 __all__ = ["SweepError", "SweepSpec", "Case", "SPEC_KEYS", "KEY_ALIASES", "ENGINES", "valid_modes", "MAX_RUNS"]
 
@@ -103,16 +103,17 @@ class Case:
     length_unit: str = "m"
     vehicle: str = DEFAULT_VEHICLE
     design_model: str = "rigid"
+    model: str = "vertical"
 
     def key(self) -> dict[str, Any]:
         """What the id hashes: values, not file locations (no device: the mode's default, and
-        no damper or vehicle when it is the default, so ids of earlier sweeps stay)."""
+        no damper, vehicle or model when it is the default, so ids of earlier sweeps stay)."""
         d = dataclasses.asdict(self)
         d.pop("params")
         d.pop("controller_params")
         for key, default in (("device", None), ("damper", DEFAULT_DAMPER), ("controller_params_sha256", None),
                              ("control_delay", 0.0), ("length_unit", "m"), ("vehicle", DEFAULT_VEHICLE),
-                             ("design_model", "rigid")):
+                             ("design_model", "rigid"), ("model", "vertical")):
             if d[key] == default:  # absent unless used, so ids of earlier sweeps stay
                 d.pop(key)
         if is_vehicle_file(self.vehicle):  # a vehicle file: its values are in params_sha256
@@ -131,8 +132,9 @@ class Case:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def run_parameters(self) -> dict[str, Any]:
-        """The run's parameters as table columns (JSON-ready)."""
-        return {
+        """The run's parameters as table columns (JSON-ready); ``model`` only when it is not
+        ``vertical`` (a vertical run's summary.json and table row keep the keys they had)."""
+        out = {
             "mode": self.mode, "track": self.track, "level": self.level,
             "level_label": self.level_label(),
             "speed_kmh": self.speed_kmh, "seed": self.seed, "duration": self.duration,
@@ -140,6 +142,9 @@ class Case:
             "wheelset_input": self.wheelset_input, "sensor_noise": self.sensor_noise,
             "damper": self.damper, "vehicle": self.vehicle,
         }
+        if self.model != "vertical":
+            out["model"] = self.model
+        return out
 
     def level_label(self) -> str | None:
         """The level in both forms (``1 (= paper×26.24)``); None on the periodic track."""
@@ -156,14 +161,20 @@ class Case:
                        controller_params=self.controller_params, control_delay=self.control_delay,
                        params_sha256=self.params_sha256,
                        controller_params_sha256=self.controller_params_sha256,
-                       length_unit=self.length_unit, vehicle=self.vehicle, design_model=self.design_model)
+                       length_unit=self.length_unit, vehicle=self.vehicle, design_model=self.design_model,
+                       model=self.model)
 
     def command(self) -> list[str]:
         """The ``railmr run`` argv that replays this case exactly (every flag explicit)."""
         return self.runspec().command()
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The fields as a dict; ``model`` only when it is not ``vertical`` (sweep.json's cases
+        of a vertical sweep stay what they were; :meth:`from_dict` round-trips)."""
+        d = dataclasses.asdict(self)
+        if d["model"] == "vertical":
+            del d["model"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "Case":
@@ -175,7 +186,8 @@ class Case:
 # ---------------------------------------------------------------------------------------------
 
 SPEC_KEYS = ("speed_kmh", "tracks", "levels", "modes", "seeds", "duration", "engine", "dt", "params",
-             "settle", "wheelset_input", "sensor_noise", "damper", "length_unit", "vehicle", "design_model")
+             "settle", "wheelset_input", "sensor_noise", "damper", "length_unit", "vehicle", "design_model",
+             "model")
 _LIST_KEYS = ("speeds", "tracks", "levels", "modes", "seeds")
 # The speed is spelled speed_kmh wherever a user types it (RunSpec, --speed-kmh, the tables'
 # column); the field keeps its name ``speeds`` (sweep.json, SweepSpec(speeds=…)), which sweep
@@ -240,6 +252,11 @@ class SweepSpec:
     design_model : {"rigid", "flexible"}
         The model the model-based laws are designed on (``RunSpec.design_model``); the cases of
         the other modes keep ``"rigid"`` (they have none, so their ids stay).
+    model : {"vertical", "full"}
+        The vehicle model of every run (``RunSpec.model``): ``vertical`` (default, the paper's
+        9-DOF vehicle) or ``full`` (docs/lateral.md, "Sweeps and recordings of the full
+        vehicle"). One per sweep: a list of models is refused in one line (the grid's runs
+        share one parameter set and one table's meaning; sweep each model into its folder).
     """
 
     speeds: tuple[float | None, ...] = (None,)
@@ -258,6 +275,7 @@ class SweepSpec:
     length_unit: str = "m"
     vehicle: str = DEFAULT_VEHICLE
     design_model: str = "rigid"
+    model: str = "vertical"
 
     def __post_init__(self) -> None:
         for key in _LIST_KEYS:
@@ -314,6 +332,7 @@ class SweepSpec:
             raise SweepError(unknown_name("wheelset_input", self.wheelset_input, WHEELSET_INPUTS))
         if self.design_model not in DESIGN_MODELS:
             raise SweepError(unknown_name("design_model", self.design_model, DESIGN_MODELS))
+        _check_model(self.model)
         tracks = []
         for t in self.tracks:
             if t.lower().endswith(".csv"):
@@ -399,10 +418,7 @@ class SweepSpec:
     def cases(self) -> list[Case]:
         """The grid: product(speeds, tracks, levels, modes, seeds), duplicates removed."""
 
-        try:
-            params = load_params(self.params, damper=self.damper, vehicle=self.vehicle)
-        except ParamsError as exc:
-            raise SweepError(str(exc)) from None
+        params = self.file_params()
         digest = params.digest()
         if self.design_model == "flexible" and not params.flexible_car_body.modes:
             raise SweepError("design_model flexible needs a flexible car body ([flexible_car_body] "
@@ -418,14 +434,40 @@ class SweepSpec:
                         sensor_noise=self.sensor_noise, params_sha256=digest,
                         track_sha256=track_sha.get(trk), damper=self.damper,
                         length_unit=self.length_unit if trk in track_sha else "m", vehicle=self.vehicle,
-                        design_model=self.design_model if MODES[mode].model_based else "rigid")
+                        design_model=self.design_model if MODES[mode].model_based else "rigid",
+                        model=self.model)
             if case.run_id not in seen:
                 seen.add(case.run_id)
                 out.append(case)
         return out
 
+    def file_params(self):
+        """The parameters every run loads (before its speed), as ``railmr run`` loads them
+        (``RunSpec.file_params``: the vehicle and damper set, or the full vehicle's vertical
+        plane); a model the settings do not allow (``--model full`` with another engine,
+        vehicle or damper set, as ``RunSpec`` checks it) or a bad file is a SweepError."""
+        try:
+            return RunSpec(engine=self.engine, damper=self.damper, vehicle=self.vehicle,
+                           params=self.params, model=self.model).file_params()
+        except (ParamsError, ValueError) as exc:
+            raise SweepError(str(exc)) from None
+
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The fields as a dict; ``model`` only when it is not ``vertical`` (a vertical sweep's
+        sweep.json keeps the keys it had; ``SweepSpec(**d)`` round-trips)."""
+        d = dataclasses.asdict(self)
+        if d["model"] == "vertical":
+            del d["model"]
+        return d
+
+
+def _check_model(model: Any) -> None:
+    """``model``: one of :data:`MODELS`; a list (several models in one grid) is refused."""
+    if isinstance(model, (list, tuple)):
+        raise SweepError(f"'model': a sweep runs one model, not {short(list(model))}: sweep each of "
+                         f"{', '.join(MODELS)} into its own --out folder")
+    if model not in MODELS:
+        raise SweepError(unknown_name("model", model, MODELS))
 
 
 def _level(value: Any) -> float | str | None:
