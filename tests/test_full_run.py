@@ -186,8 +186,7 @@ def test_the_replay_command_and_the_spec_dict_carry_the_model():
 
 
 def test_full_model_refusals_are_one_line_exit_2(capsys):
-    for extra in (["--engine", "mujoco"], ["--design-model", "flexible"], ["--damper", "railway"],
-                  ["--rerun", "x.rrd"]):
+    for extra in (["--engine", "mujoco"], ["--design-model", "flexible"], ["--damper", "railway"]):
         assert main(ARGS + ["--duration", "1"] + extra) == EXIT_BAD_INPUT, extra
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and "full" in err, err

@@ -271,9 +271,6 @@ def _export_run(folder: Path, r: _Run, formats: list[str]) -> list[Path]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     modes = run_modes(args.mode)
-    if args.rerun and args.model != "vertical":
-        raise UsageError("--rerun records the vertical model; a recording of --model full is not "
-                         "built yet")
     if args.export and not args.out:  # before the runs: a flag that would do nothing is an error
         raise UsageError("--export writes beside summary.json: give --out DIR too")
     runs = [_simulate_mode(args, mode) for mode in modes]

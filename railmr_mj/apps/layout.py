@@ -6,7 +6,10 @@ opens) and the mechanism, whose layout is:
 
 - left: a 3D close-up of the leading truck and the car end (motions exaggerated, so the
   suspension's work shows), under it the whole vehicle and a short "About" text;
-- right: tabs of time series, tabs of damper plots and a row of four hysteresis loops.
+- right: tabs of time series, tabs of damper plots and a row of four hysteresis loops; a
+  full-vehicle run (``lateral``) adds the tabs of its lateral motion (accelerations, car-body
+  displacement, wheelsets against the flange clearance, creep forces, Wd-weighted comfort) and
+  its creep-force arrows to the 3D views.
 
 Every grid has a fixed number of columns (a grid without one re-flows 2×2 into 1×4 on a
 wide window). Every plot shows one quantity; where a plot holds two lines or one line per
@@ -54,6 +57,7 @@ class SeriesColors:
     cc_z: Color = (255, 70, 60, 255)
     rail_right: Color = (235, 235, 235, 255)
     rail_left: Color = (255, 150, 40, 255)
+    flange: Color = (255, 70, 60, 255)  # ±δ beside a full vehicle's wheelset lateral displacement
 
 
 SERIES_COLORS = SeriesColors()
@@ -89,14 +93,16 @@ def whole_vehicle_eye(params: Params) -> rrb.EyeControls3D:
                              position=(0.55 * dist, -0.85 * dist, 0.3 * dist), eye_up=(0.0, 0.0, 1.0))
 
 
-def scene_contents(prefix: str = "") -> list[str]:
-    """Inclusion rules of the 3D scene of one run (its entities under ``prefix``)."""
+def scene_contents(prefix: str = "", lateral: bool = False) -> list[str]:
+    """Inclusion rules of the 3D scene of one run (its entities under ``prefix``); ``lateral``:
+    a full-vehicle run's, with its creep-force arrows."""
     rules = [f"+ {prefix}/{e}/**" for e in ("car_body", "truck", "wheelset", "spring", "rail")]
-    return rules + [f"+ {prefix}/damper/{d}/strut" for d in DAMPERS]
+    rules += [f"+ {prefix}/damper/{d}/strut" for d in DAMPERS]
+    return rules + ([f"+ {prefix}/creep_force/arrows"] if lateral else [])
 
 
-def _scene_view(name: str, prefix: str, eye: rrb.EyeControls3D) -> rrb.Spatial3DView:
-    return rrb.Spatial3DView(name=name, origin=prefix or "/", contents=scene_contents(prefix),
+def _scene_view(name: str, prefix: str, eye: rrb.EyeControls3D, lateral: bool = False) -> rrb.Spatial3DView:
+    return rrb.Spatial3DView(name=name, origin=prefix or "/", contents=scene_contents(prefix, lateral),
                              eye_controls=eye, line_grid=rrb.LineGrid3D(visible=False))
 
 
@@ -119,9 +125,32 @@ def _tab(title: str, one_run_key: str, run_key: str) -> str:
     return f"{title}: {key}" if key else title
 
 
-def _motion_tabs(prefixes: Sequence[str], run_key: str, continuous_comfort: bool, floor: bool = False) -> rrb.Tabs:
+def _lateral_tabs(prefixes: Sequence[str], run_key: str) -> list[rrb.Grid]:
+    """The full vehicle's tabs: lateral accelerations (car centre and passenger points), the
+    car body's lateral displacement and yaw, each wheelset's lateral displacement against ±δ
+    (the flange clearance, red), the creep forces and the Wd-weighted lateral accelerations."""
+    flange = f"wheelset, ±flange clearance {color_name(SERIES_COLORS.flange)}"
+    return [
+        _grid(_tab("Lateral accelerations (m/s²)", "", run_key), 3,
+              [("car lateral", ["acceleration/car/lateral"])]
+              + [(f"{p} lateral", [f"acceleration/passenger_lateral/{p}"]) for p in PASSENGER_POINTS], prefixes),
+        _grid(_tab("Car body lateral", "", run_key), 2,
+              [("lateral (m)", ["displacement/car/lateral"]), ("yaw (rad)", ["displacement/car/yaw"])], prefixes),
+        _grid(_tab("Wheelset lateral (m)", flange, run_key), 2,
+              [(f"wheelset {j} lateral", [f"wheelset_lateral/{j}", "flange_clearance/left",
+                                          "flange_clearance/right"]) for j in WHEELSET_NUMBERS], prefixes),
+        _grid(_tab("Creep forces (N)", "", run_key), 2,
+              [(f"wheelset {j} creep force", [f"creep_force/{j}"]) for j in WHEELSET_NUMBERS], prefixes),
+        _grid(_tab("Lateral comfort, Wd-weighted (m/s²)", "", run_key), 3,
+              [(f"{loc} Wd", [f"comfort/{loc}/wd"]) for loc in comfort.LOCATIONS], prefixes),
+    ]
+
+
+def _motion_tabs(prefixes: Sequence[str], run_key: str, continuous_comfort: bool, floor: bool = False,
+                 lateral: bool = False) -> rrb.Tabs:
     """Car body, passengers, ride comfort, displacement and rail heights: one tab each; a
-    flexible car body (``floor``) adds its floor accelerations under the car body's.
+    flexible car body (``floor``) adds its floor accelerations under the car body's, a full
+    vehicle (``lateral``) its lateral tabs (:func:`_lateral_tabs`) after the rail heights.
 
     One run shows Wb and C_Cz(t) in each comfort cell; a comparison shows C_Cz(t) (or Wb in
     runs shorter than its window), one line per run."""
@@ -149,6 +178,7 @@ def _motion_tabs(prefixes: Sequence[str], run_key: str, continuous_comfort: bool
         _grid(_tab("Rail heights (m)", rail_key, run_key), 4,
               [(f"wheelset {j}", [f"rail_height/{j}r", f"rail_height/{j}l"]) for j in WHEELSET_NUMBERS],
               prefixes),
+        *(_lateral_tabs(prefixes, run_key) if lateral else ()),
     )
 
 
@@ -208,8 +238,10 @@ def _panels() -> list:
             rrb.TimePanel(state="collapsed", timeline=TIMELINE)]
 
 
-def _right(prefixes: Sequence[str], run_key: str, continuous_comfort: bool, floor: bool = False) -> rrb.Vertical:
-    return rrb.Vertical(_motion_tabs(prefixes, run_key, continuous_comfort, floor), _damper_tabs(prefixes, run_key),
+def _right(prefixes: Sequence[str], run_key: str, continuous_comfort: bool, floor: bool = False,
+           lateral: bool = False) -> rrb.Vertical:
+    return rrb.Vertical(_motion_tabs(prefixes, run_key, continuous_comfort, floor, lateral),
+                        _damper_tabs(prefixes, run_key),
                         _hysteresis_row(prefixes), row_shares=[3, 4, 2])
 
 
@@ -227,7 +259,7 @@ def _whole_car_scenes(plan: SummaryPlan, params: Params, ex: str) -> list[rrb.Sp
     n = len(plan.runs)
     distance = 0.7 if n == 1 else 0.5 * n  # the car body's length fits each view's width
     return [_scene_view(f"Whole vehicle ({ex})" if n == 1 else f"{r.label} ({color_name(r.color)}): whole vehicle",
-                        r.prefix, whole_car_eye(params, distance)) for r in plan.runs]
+                        r.prefix, whole_car_eye(params, distance), plan.lateral) for r in plan.runs]
 
 
 def _factors(exaggeration: float, bending: float | None) -> str:
@@ -242,15 +274,16 @@ def single_blueprint(params: Params, exaggeration: float, plan: SummaryPlan,
     flexible car body's bending factor (named with the motions' in the 3D views; its floor
     accelerations join the car body's plots)."""
     ex = _factors(exaggeration, bending)
+    lateral = plan.lateral
     left = rrb.Vertical(
-        _scene_view(f"Leading truck and car end ({ex})", "", close_up_eye(params)),
-        rrb.Horizontal(_scene_view(f"Vehicle from ahead ({ex})", "", whole_vehicle_eye(params)),
+        _scene_view(f"Leading truck and car end ({ex})", "", close_up_eye(params), lateral),
+        rrb.Horizontal(_scene_view(f"Vehicle from ahead ({ex})", "", whole_vehicle_eye(params), lateral),
                        rrb.Tabs(rrb.TextDocumentView(name="About this recording", origin="/description"),
                                 rrb.TextDocumentView(name="Details", origin="/details")),
                        column_shares=[1, 1]),
         row_shares=[3, 2],
     )
-    mechanism = rrb.Horizontal(left, _right([""], "", plan.continuous_comfort, bending is not None),
+    mechanism = rrb.Horizontal(left, _right([""], "", plan.continuous_comfort, bending is not None, lateral),
                                column_shares=[1, 1],
                                name=MECHANISM_NAME)
     return _opening_on_summary(plan, _whole_car_scenes(plan, params, ex), mechanism)
@@ -268,12 +301,13 @@ def comparison_blueprint(runs: Sequence[str], params: Params, exaggeration: floa
     key = ", ".join(f"{r} {color_name(c)}" for r, c in colors.items())
     ex = _factors(exaggeration, bending)
     scenes = rrb.Horizontal(*[_scene_view(f"{r} ({color_name(colors[r])}), {ex}", f"/{r}",
-                                          close_up_eye(params, 1.3)) for r in runs])
+                                          close_up_eye(params, 1.3), plan.lateral) for r in runs])
     texts = rrb.Tabs(rrb.TextDocumentView(name="About this comparison", origin="/description"),
                      *[rrb.TextDocumentView(name=f"Details: {r}", origin=f"/{r}/details") for r in runs])
     left = rrb.Vertical(scenes, texts, row_shares=[3, 2])
     prefixes = [f"/{r}" for r in runs]
-    mechanism = rrb.Horizontal(left, _right(prefixes, key, plan.continuous_comfort, bending is not None),
+    mechanism = rrb.Horizontal(left, _right(prefixes, key, plan.continuous_comfort, bending is not None,
+                                            plan.lateral),
                                column_shares=[1, 1],
                                name=MECHANISM_NAME)
     return _opening_on_summary(plan, _whole_car_scenes(plan, params, ex), mechanism)

@@ -39,6 +39,15 @@ What the file holds (timeline ``sim_time``, a duration in seconds):
   ``comfort/<location>/wb_running_rms``, the Wb RMS from the settle time to t, and in a
   comparison, for every run after the first, ``comfort/<location>/wb_difference`` (its
   Wb-weighted acceleration minus the first run's).
+- A full-vehicle run (``--model full``, docs/model.md §11) adds its lateral motion: the bodies
+  move sideways and yaw in the 3D scene by the same factor, about the line through the track
+  centreline under the wheelsets, the rails follow their lateral positions, and
+  ``creep_force/arrows`` draws the creep forces at the wheelsets; its series are
+  ``acceleration/car/lateral``, ``acceleration/passenger_lateral/<p>``,
+  ``displacement/car/{lateral,yaw}``, ``wheelset_lateral/<j>`` beside
+  ``flange_clearance/{left,right}``, ``creep_force/<j>`` and ``comfort/<location>/wd``
+  (:func:`railmr_mj.apps.recording_entities.lateral_entities`); the metrics table lists its
+  lateral comfort indices and RMS set, as the registry gives them.
 - ``description``: a short static Markdown TextDocument (run, exaggeration, colour key) and
   ``details`` (every series and unit, subsampling, hysteresis scales, the manifest if one is
   given); :mod:`railmr_mj.apps.recording_text` writes both. ``summary/metrics``: the metrics
@@ -77,6 +86,9 @@ from railmr_mj.apps.recording_entities import (
     DEFAULT_FPS,
     comfort_entities,
     frame_indices,
+    is_full,
+    lateral_entities,
+    lateral_scene_entities,
     scene_entities,
     summary_entities,
     time_series_entities,
@@ -86,6 +98,7 @@ from railmr_mj.apps.recording_log import (
     Drawing,
     RunStyle,
     UnderPrefix,
+    creep_scale,
     hysteresis_scales,
     log_run,
     markdown_doc,
@@ -115,6 +128,8 @@ __all__ = [
     "scene_entities",
     "comfort_entities",
     "summary_entities",
+    "lateral_entities",
+    "lateral_scene_entities",
     "track_plane",
     "DEFAULT_FPS",
     "DEFAULT_EXAGGERATION",
@@ -156,6 +171,12 @@ def _check(result: Result) -> int:
         wide = name == "q" and len(shape) == 2 and shape[1] > cols
         if shape != (n, cols) and not (wide and shape[0] == n):
             raise ValueError(f"Result.{name} has shape {shape}, expected ({n}, {cols})")
+    if is_full(result):  # the full vehicle's fields (Result), all present with the right shapes
+        lateral = {"q": 23, "lateral": 5, "wheelset_lateral": 4, "creep_force": 4, "lateral_rails": 8}
+        for name, cols in lateral.items():
+            shape = np.shape(getattr(result, name))
+            if shape != (n, cols):
+                raise ValueError(f"Result.{name} of a full-vehicle run has shape {shape}, expected ({n}, {cols})")
     return n
 
 
@@ -170,13 +191,15 @@ def _drawing(results: Sequence[Result], exaggeration: float | None, fps: float,
         raise ValueError(f"exaggeration must be finite and > 0, got {exaggeration!r}")
     frame_indices(1, 1.0, fps)  # rejects a bad fps before anything is written
     bending = bending_factor(results, params, float(exaggeration), float(fps))
-    return Drawing(float(exaggeration), float(fps), about_track, hysteresis_scales(results), bending)
+    return Drawing(float(exaggeration), float(fps), about_track, hysteresis_scales(results), bending,
+                   creep_scale(results))
 
 
 def _scene_text(drawing: Drawing, result: Result) -> SceneText:
     return SceneText(exaggeration=drawing.exaggeration, fps=drawing.fps,
                      n_frames=len(frame_indices(len(result.t), result.dt, drawing.fps)),
-                     about_track=drawing.about_track, damper_offset=DAMPER_DRAW_OFFSET, bending=drawing.bending)
+                     about_track=drawing.about_track, damper_offset=DAMPER_DRAW_OFFSET, bending=drawing.bending,
+                     lateral=is_full(result), creep=drawing.creep)
 
 
 def _has_continuous_comfort(result: Result) -> bool:
@@ -402,7 +425,8 @@ def _plan(results: Mapping[str, Result], prefixes: Mapping[str, str], metrics: S
     first = next(iter(results.values()))
     return SummaryPlan(runs=tuple(SummaryRun(r, prefixes[r], colors[r]) for r in results),
                        t_start=metrics[0].t_start, duration=float(first.t[-1]), focus=worst_point(metrics[0]),
-                       continuous_comfort=_has_continuous_comfort(first))
+                       continuous_comfort=_has_continuous_comfort(first),
+                       lateral=all(is_full(r) for r in results.values()))
 
 
 def _log_metrics(rec: rr.RecordingStream, plan: SummaryPlan, metrics: Sequence[RunMetrics]) -> None:
@@ -430,4 +454,6 @@ def _check_comparison(results: Mapping[str, Result]) -> list[str]:
         res = results[name]
         if len(res.t) != len(first.t) or res.dt != first.dt or not np.array_equal(res.rails, first.rails):
             raise ValueError(f"runs {runs[0]!r} and {name!r} are not on the same track and time grid")
+        if is_full(res) != is_full(first):
+            raise ValueError(f"runs {runs[0]!r} and {name!r} are not of the same model (vertical, full)")
     return runs

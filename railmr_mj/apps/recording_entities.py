@@ -1,8 +1,8 @@
 """The entities of a recording: which paths it holds, and which samples the 3D scene draws.
 
 One job: name the entity paths of :mod:`railmr_mj.apps.recording` (the full-rate series, the
-continuous comfort, the per-frame 3D scene) and choose the 3D frames, so that the logging code
-and the tests read one list.
+continuous comfort, the per-frame 3D scene; the full vehicle's lateral ones) and choose the 3D
+frames, so that the logging code and the tests read one list.
 """
 
 from __future__ import annotations
@@ -13,13 +13,15 @@ import numpy as np
 
 from railmr_mj.analysis import comfort
 from railmr_mj.model.params import Params
+from railmr_mj.model.textbook_lateral import load_textbook
 from railmr_mj.sim.mujoco.builder import TRUCK_BODY
 from railmr_mj.sim.mujoco.model import load_model
 from railmr_mj.vocabulary import DAMPERS, PASSENGER_POINTS, RAIL_INPUTS, TABLE3_KEYS, WHEELSET_NUMBERS
 
 __all__ = ["DEFAULT_FPS", "CAR_AXES", "RAIL_TAGS", "BODY_ENTITIES", "DAMPER_SERIES", "FLOOR_TAGS", "frame_indices",
            "time_series_entities", "comfort_entities", "summary_entities", "scene_entities", "floor_entities",
-           "bending_entities", "is_flexible", "RUNNING_RMS", "DIFFERENCE"]
+           "bending_entities", "is_flexible", "RUNNING_RMS", "DIFFERENCE", "is_full", "lateral_entities",
+           "lateral_scene_entities", "LATERAL_CAR", "LATERAL_DISPLACEMENT", "flange_clearance", "FLANGE_SIDES"]
 
 DEFAULT_FPS = 50.0  # Hz, rate of the 3D scene (time series stay at the full engine rate)
 CAR_AXES = TABLE3_KEYS[:3]  # "vertical", "pitch", "roll": car-body coordinates q[0:3]
@@ -59,6 +61,47 @@ def frame_indices(n_samples: int, dt: float, fps: float = DEFAULT_FPS) -> np.nda
 def is_flexible(params: Params | None) -> bool:
     """The parameters have a flexible car body (``[flexible_car_body] modes`` > 0)."""
     return params is not None and params.flexible_car_body.modes > 0
+
+
+# The full vehicle's car-body lateral coordinates (Result.q[:, 9:11]) as displacement/car/<key>
+LATERAL_DISPLACEMENT = {"lateral": ("m", 9), "yaw": ("rad", 10)}
+LATERAL_CAR = "lateral"  # acceleration/car/lateral: Result.lateral[:, 0]
+FLANGE_SIDES = ("left", "right")  # flange_clearance/<side>: +δ and −δ
+
+
+def is_full(result) -> bool:
+    """The run is of the full vehicle (``Result.lateral`` set, docs/model.md §11)."""
+    return getattr(result, "lateral", None) is not None
+
+
+def flange_clearance() -> float:
+    """δ (m): the lateral play of a wheelset before its flange touches a rail, that of the
+    nonlinear contact (``lateral_textbook.toml`` ``[nonlinear]``, the value the nonlinear full
+    vehicle is analysed with, docs/lateral.md). The linear run has no flange: the recording
+    draws ±δ beside the wheelsets' lateral displacement to show how close to it they run."""
+    return float(load_textbook().nonlinear.flange_clearance)
+
+
+def lateral_entities() -> list[str]:
+    """The full vehicle's full-rate series (one row per Result sample each, but the flange
+    clearance's two rows, at the first and last sample): lateral accelerations at the car
+    centre and the passenger (floor) points, the car body's lateral displacement and yaw, each
+    wheelset's lateral displacement from the track centreline with ±δ, its creep force, and
+    the Wd-weighted lateral accelerations."""
+    paths = [f"acceleration/car/{LATERAL_CAR}"]
+    paths += [f"acceleration/passenger_lateral/{p}" for p in PASSENGER_POINTS]
+    paths += [f"displacement/car/{k}" for k in LATERAL_DISPLACEMENT]
+    paths += [f"wheelset_lateral/{j}" for j in WHEELSET_NUMBERS]
+    paths += [f"flange_clearance/{side}" for side in FLANGE_SIDES]
+    paths += [f"creep_force/{j}" for j in WHEELSET_NUMBERS]
+    paths += [f"comfort/{loc}/wd" for loc in comfort.LOCATIONS]
+    return paths
+
+
+def lateral_scene_entities() -> list[str]:
+    """The full vehicle's 3D entities besides the vertical model's (one row per 3D frame): the
+    creep forces as arrows at the wheelsets."""
+    return ["creep_force/arrows"]
 
 
 def floor_entities() -> list[str]:

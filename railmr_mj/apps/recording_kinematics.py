@@ -6,7 +6,11 @@ of the bodies, spring tendons and damper struts at each 3D frame (``mj_kinematic
 every motion exaggerated about the vehicle's quasi-static pose on the track plane; and the rail
 profile the wheelsets ran over. A flexible car body is drawn bent: the points on it (spring and
 damper ends) move by the drawn offsets of :mod:`railmr_mj.apps.recording_bending` along the car
-body's vertical. No Rerun here. Lengths in m, angles in rad.
+body's vertical. The full vehicle (docs/model.md §11) also moves sideways and yaws: the MJCF is
+the vertical model's, so its bodies (and every point on them) are then moved by their drawn
+lateral displacement and turned by their drawn yaw about their own centres
+(:func:`lateral_line`, :func:`drawn_lateral`), and its rails follow their lateral positions. No
+Rerun here. Lengths in m, angles in rad.
 """
 
 from __future__ import annotations
@@ -24,15 +28,17 @@ from railmr_mj.apps.recording_bending import (
     bending_exaggeration,
     peak_bending,
 )
-from railmr_mj.apps.recording_entities import BODY_ENTITIES, frame_indices, is_flexible
+from railmr_mj.apps.recording_entities import BODY_ENTITIES, frame_indices, is_flexible, is_full
 from railmr_mj.model.params import Params
 from railmr_mj.model.track import wheelset_offsets
+from railmr_mj.sim.mujoco.builder import TRUCK_BODY
 from railmr_mj.sim.mujoco.model import Layout, load_model, wheelset_map
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import DAMPERS
 
 __all__ = ["DAMPER_DRAW_OFFSET", "bending_factor", "rail_profile", "track_plane", "contact_xy", "display_pose", "Scene",
-           "scene_model", "Frames", "kinematics"]
+           "scene_model", "Frames", "kinematics", "LATERAL_BODIES", "lateral_rail_profile", "lateral_line",
+           "drawn_lateral"]
 
 DAMPER_DRAW_OFFSET = 0.35  # m along the body x axis: the damper strut beside its spring
 
@@ -46,20 +52,100 @@ def tendon_sites(model, tendon: int) -> list[int]:
     return sites
 
 
-def rail_profile(result: Result, params: Params) -> tuple[np.ndarray, np.ndarray]:
-    """(σ, z (N, 2)): rail heights [right, left] against distance σ = V·t − offset_j.
+# The MJCF bodies that carry the full vehicle's lateral coordinates (with every body below
+# them), in the order of Result.q's [y ψ] pairs after the nine vertical ones (Result.q).
+LATERAL_BODIES = ("car_body", TRUCK_BODY[1], TRUCK_BODY[2], "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
 
-    Every wheelset runs over the same rails with a delay (Equation 25), so wheelset 1's
-    history gives the profile from σ = 0 on, and wheelset 4's the part behind it.
-    """
+
+def _profile(result: Result, params: Params, rails: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     V = params.vehicle.V
     back = float(wheelset_offsets(params.vehicle)[-1])
     s1 = V * result.t
     s4 = s1 - back
     behind = s4 < s1[0]
     sigma = np.concatenate((s4[behind], s1))
-    z = np.concatenate((result.rails[behind][:, 6:8], result.rails[:, 0:2]))
-    return sigma, z
+    values = np.concatenate((rails[behind][:, 6:8], rails[:, 0:2]))
+    return sigma, values
+
+
+def rail_profile(result: Result, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    """(σ, z (N, 2)): rail heights [right, left] against distance σ = V·t − offset_j.
+
+    Every wheelset runs over the same rails with a delay (Equation 25), so wheelset 1's
+    history gives the profile from σ = 0 on, and wheelset 4's the part behind it.
+    """
+    return _profile(result, params, np.asarray(result.rails, dtype=float))
+
+
+def lateral_rail_profile(result: Result, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    """(σ, y (N, 2)): the full vehicle's lateral rail positions [right, left] (m, positive left,
+    from each rail's design position ∓a) against distance, as :func:`rail_profile`."""
+    return _profile(result, params, np.asarray(result.lateral_rails, dtype=float))
+
+
+def _wheelset_x(params: Params) -> np.ndarray:
+    """x of the wheelsets 1–4 from the car centre (m, forward)."""
+    v = params.vehicle
+    return v.l + v.b - wheelset_offsets(v)
+
+
+def lateral_line(result: Result, params: Params) -> np.ndarray:
+    """(T, 2) [y0, s]: least-squares line y = y0 + s·x through the track's centreline
+    (y_l + y_r)/2 under the four wheelsets at each sample (m, rad: s is the track's direction,
+    the yaw of a body lying along it): the lateral counterpart of :func:`track_plane`, about
+    which the lateral motions are exaggerated. The wheelsets are symmetric about x = 0, so
+    y0 = mean and s = Σx·c/Σx²."""
+    x = _wheelset_x(params)
+    lat = np.asarray(result.lateral_rails, dtype=float)
+    centre = 0.5 * (lat[:, 0::2] + lat[:, 1::2])  # (T, 4)
+    return np.column_stack((centre.mean(axis=1), centre @ x / (x @ x)))
+
+
+def drawn_lateral(result: Result, k: int, ex: float, body_x: np.ndarray, line: np.ndarray | None) -> np.ndarray:
+    """(7, 2) [y, ψ] of :data:`LATERAL_BODIES` as drawn at sample ``k``: exaggerated by ``ex``
+    about the track's line (:func:`lateral_line`: a body at x on it is at y0 + s·x, yawed by
+    s), or about the design position without one; ``body_x`` (7,) the bodies' design x (m)."""
+    q = np.asarray(result.q[k, 9:23], dtype=float).reshape(7, 2)
+    if line is None:
+        return ex * q
+    y0, slope = line[k]
+    ref = np.column_stack((y0 + slope * np.asarray(body_x, dtype=float), np.full(7, slope)))
+    return ref + ex * (q - ref)
+
+
+def _yaw_quat(psi: float) -> np.ndarray:
+    return np.array([np.cos(0.5 * psi), 0.0, 0.0, np.sin(0.5 * psi)])  # wxyz about +z
+
+
+def _shift_laterally(model, data, roots: np.ndarray, drawn: np.ndarray) -> None:
+    """Move every body and site of root body ``roots[i]`` by ``drawn[i]`` = [y, ψ]: turned by
+    ψ about +z around the root's centre, then moved by y along +y (after mj_kinematics, in
+    place; the vertical motion's pose stays)."""
+    centre = {int(r): data.xpos[r].copy() for r in roots}
+    turn = {}
+    for (y, psi), r in zip(drawn, roots):
+        c, sn = np.cos(psi), np.sin(psi)
+        turn[int(r)] = (np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]), np.array([0.0, y, 0.0]),
+                        _yaw_quat(psi))
+
+    def moved(point: np.ndarray, r: int) -> np.ndarray:
+        rot, shift, _ = turn[r]
+        return centre[r] + rot @ (point - centre[r]) + shift
+
+    for b in range(1, model.nbody):
+        r = int(model.body_rootid[b])
+        if r not in turn:
+            continue
+        rot, _, qz = turn[r]
+        data.xpos[b] = moved(data.xpos[b], r)
+        data.xmat[b] = (rot @ data.xmat[b].reshape(3, 3)).ravel()
+        quat = np.empty(4)
+        mujoco.mju_mulQuat(quat, qz, data.xquat[b])
+        data.xquat[b] = quat
+    for site in range(model.nsite):
+        r = int(model.body_rootid[model.site_bodyid[site]])
+        if r in turn:
+            data.site_xpos[site] = moved(data.site_xpos[site], r)
 
 
 def track_plane(result: Result, params: Params) -> np.ndarray:
@@ -120,6 +206,8 @@ class Scene:
     bodies: dict[str, int]  # MJCF body name → body id
     car_sites: dict[int, float]  # a flexible car body's sites → x (m) from its centre; empty if rigid
     hinge_x: np.ndarray  # a flexible car body's chain: each hinge's x (m), in Result.q's bending order
+    lateral_roots: np.ndarray  # body ids of LATERAL_BODIES (each a root of the MJCF's tree)
+    lateral_x: np.ndarray  # their design x (m) from the car centre
 
 
 def _car_body_points(model: mujoco.MjModel, layout: Layout) -> tuple[dict[int, float], np.ndarray]:
@@ -156,6 +244,8 @@ def scene_model(result: Result, params: Params) -> Scene:
         bodies={name: int(model.body(name).id) for name in BODY_ENTITIES},
         car_sites=car_sites,
         hinge_x=hinge_x,
+        lateral_roots=np.array([int(model.body(name).id) for name in LATERAL_BODIES]),
+        lateral_x=np.array([float(model.body_pos[model.body(name).id][0]) for name in LATERAL_BODIES]),
     )
 
 
@@ -172,8 +262,13 @@ class Frames:
 def kinematics(scene: Scene, result: Result, params: Params, idx: np.ndarray, ex: float,
                plane: np.ndarray | None, bending: Bending | None = None) -> Frames:
     """Place the bodies, springs and damper struts of the exaggerated motion at rows ``idx``;
-    with ``bending`` (a flexible car body) the points on the car body follow its drawn bend."""
+    with ``bending`` (a flexible car body) the points on the car body follow its drawn bend;
+    a full-vehicle run's bodies also move sideways and yaw (:func:`drawn_lateral`, about the
+    track's line when ``plane`` is given: the motions are then exaggerated about the track)."""
     model, data, layout = scene.model, scene.data, scene.layout
+    line = None
+    if is_full(result) and plane is not None:
+        line = lateral_line(result, params)
     bend = _site_offsets(scene, bending)
     off = np.array([DAMPER_DRAW_OFFSET, 0.0, 0.0])
     nf = len(idx)
@@ -187,6 +282,9 @@ def kinematics(scene: Scene, result: Result, params: Params, idx: np.ndarray, ex
         data.qpos[layout.vehicle_qpos] = q_disp
         data.qpos[layout.wheelset_qpos] = scene.wheelset_map @ rails_disp
         mujoco.mj_kinematics(model, data)
+        if is_full(result):
+            _shift_laterally(model, data, scene.lateral_roots,
+                             drawn_lateral(result, k, ex, scene.lateral_x, line))
         for name, b in scene.bodies.items():
             out.pos[name][f] = data.xpos[b]
             w, x, y, z = data.xquat[b]

@@ -3,7 +3,9 @@
 One job: write the entities of :mod:`railmr_mj.apps.recording_entities` for one
 :class:`~railmr_mj.sim.scenario.Result` into a recording stream (or under a run's prefix of a
 comparison, :class:`UnderPrefix`), bulk-logged with ``send_columns``; the positions come from
-:mod:`railmr_mj.apps.recording_kinematics`. It reads the Result only: it never re-runs physics.
+:mod:`railmr_mj.apps.recording_kinematics`. A full-vehicle run adds its lateral series and its
+creep forces as arrows (:func:`railmr_mj.apps.recording_entities.lateral_entities`). It reads
+the Result only: it never re-runs physics.
 """
 
 from __future__ import annotations
@@ -22,12 +24,25 @@ from railmr_mj.apps.recording_entities import (
     BODY_ENTITIES,
     CAR_AXES,
     DAMPER_SERIES,
+    FLANGE_SIDES,
     FLOOR_TAGS,
+    LATERAL_CAR,
+    LATERAL_DISPLACEMENT,
     RAIL_TAGS,
+    flange_clearance,
     frame_indices,
     is_flexible,
+    is_full,
 )
-from railmr_mj.apps.recording_kinematics import Frames, kinematics, rail_profile, scene_model, track_plane
+from railmr_mj.apps.recording_kinematics import (
+    Frames,
+    kinematics,
+    lateral_line,
+    lateral_rail_profile,
+    rail_profile,
+    scene_model,
+    track_plane,
+)
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
 from railmr_mj.vocabulary import (
@@ -40,7 +55,7 @@ from railmr_mj.vocabulary import (
 )
 
 __all__ = ["COLORS", "RunStyle", "UnderPrefix", "Drawing", "hysteresis_scales", "open_stream", "log_run",
-           "markdown_doc"]
+           "markdown_doc", "creep_scale", "CREEP_ARROW"]
 
 
 COLORS = {
@@ -55,7 +70,9 @@ COLORS = {
     "bent": (255, 215, 40, 255),  # a flexible car body's bent edges
     "straight": (235, 235, 235, 150),  # the straight edges its rigid motion alone would give
     "floor": (255, 215, 40, 255),  # the EN 12299 floor positions
+    "creep": (255, 60, 200, 255),  # a full vehicle's creep forces on the wheelsets
 }
+CREEP_ARROW = 1.5  # m: the length the largest creep force of a run is drawn
 BENT_SLICES = 24  # boxes along a flexible car body (about 1 m each on 25 m)
 
 
@@ -208,6 +225,10 @@ def _log_rails(rec: rr.RecordingStream, frames: list, result: Result, params: Pa
     v = params.vehicle
     t = np.asarray(result.t, dtype=float)
     sigma, zr = rail_profile(result, params)
+    full = is_full(result)
+    if full:  # the full vehicle's rails also move sideways, exaggerated about the track's line
+        sigma_y, yr = lateral_rail_profile(result, params)
+        line = lateral_line(result, params) if plane is not None else None
     x_front = v.l + v.b  # wheelset 1
     x_grid = np.arange(-x_front - 6.0, x_front + 6.0 + 1e-9, 0.25)  # m: 4 points per 1 m wavelength
     for side, col, y in (("right", 0, -v.a), ("left", 1, v.a)):
@@ -222,7 +243,12 @@ def _log_rails(rec: rr.RecordingStream, frames: list, result: Result, params: Pa
                 z = ref + ex * (z - ref)
             else:
                 z = ex * z
-            strips.append(np.column_stack((x_grid[inside], np.full(z.size, y), z)))
+            lateral = np.full(z.size, y)
+            if full:
+                dy = np.interp(s[inside], sigma_y, yr[:, col])
+                ref_y = 0.0 if line is None else line[k, 0] + line[k, 1] * x_grid[inside]
+                lateral = y + ref_y + ex * (dy - ref_y)
+            strips.append(np.column_stack((x_grid[inside], lateral, z)))
         rec.log(f"rail/{side}", rr.LineStrips3D.from_fields(
             colors=COLORS["rail"], radii=0.03, labels=[f"{side} rail (height ×{ex:g})"], show_labels=False),
             static=True)
@@ -272,6 +298,59 @@ def _log_time_series(rec: rr.RecordingStream, result: Result, style: RunStyle) -
         side = SERIES_COLORS.rail_right if tag.endswith("r") else SERIES_COLORS.rail_left
         _series(rec, full, f"rail_height/{tag}", result.rails[:, i], style.series(f"{tag} (m)", side))
     _log_comfort(rec, result, style)
+    if is_full(result):
+        _log_lateral_series(rec, result, style)
+
+
+def _log_lateral_series(rec: rr.RecordingStream, result: Result, style: RunStyle) -> None:
+    """The full vehicle's series at the full engine rate
+    (:func:`railmr_mj.apps.recording_entities.lateral_entities`)."""
+    t = np.asarray(result.t, dtype=float)
+    full = [rr.TimeColumn(TIMELINE, duration=t)]
+    _series(rec, full, f"acceleration/car/{LATERAL_CAR}", result.lateral[:, 0], style.series("lateral (m/s²)", None))
+    for i, p in enumerate(PASSENGER_POINTS, start=1):
+        _series(rec, full, f"acceleration/passenger_lateral/{p}", result.lateral[:, i],
+                style.series(f"{p} lateral (m/s²)", None))
+    for key, (unit, col) in LATERAL_DISPLACEMENT.items():
+        _series(rec, full, f"displacement/car/{key}", result.q[:, col], style.series(f"{key} ({unit})", None))
+    delta = flange_clearance()
+    ends = [rr.TimeColumn(TIMELINE, duration=t[[0, -1]])]
+    for side, sign in zip(FLANGE_SIDES, (1.0, -1.0)):
+        _series(rec, ends, f"flange_clearance/{side}", np.full(2, sign * delta),
+                style.series(f"flange clearance {side} ({sign * delta * 1e3:+g} mm)", SERIES_COLORS.flange))
+    for i, j in enumerate(WHEELSET_NUMBERS):
+        _series(rec, full, f"wheelset_lateral/{j}", result.wheelset_lateral[:, i],
+                style.series(f"wheelset {j} lateral (m)", None))
+        _series(rec, full, f"creep_force/{j}", result.creep_force[:, i],
+                style.series(f"wheelset {j} creep force (N)", None))
+    for i, loc in enumerate(comfort.LOCATIONS):
+        _series(rec, full, f"comfort/{loc}/wd", weighting.apply("Wd", result.lateral[:, i], result.dt),
+                style.series(f"{loc} Wd-weighted lateral (m/s²)", SERIES_COLORS.wb))
+
+
+def creep_scale(results: Sequence[Result]) -> float:
+    """N per metre of the creep arrows: the largest |creep force| of the runs is drawn
+    :data:`CREEP_ARROW` long (1 where the runs have none)."""
+    peak = max([0.0, *(float(np.nanmax(np.abs(r.creep_force))) for r in results if is_full(r))])
+    return peak / CREEP_ARROW if peak > 0 and np.isfinite(peak) else 1.0
+
+
+def _log_creep_arrows(rec: rr.RecordingStream, frames: list, result: Result, idx: np.ndarray,
+                      kin: Frames, scale: float, params: Params) -> None:
+    """Each wheelset's creep force (positive left: along +y) as an arrow from under its drawn
+    centre at the height of the rails' top (inside the axle it would be hidden), one row per 3D
+    frame, ``scale`` N per m."""
+    origins = np.stack([kin.pos[f"wheelset_{j}_axle"] for j in WHEELSET_NUMBERS], axis=1)  # (F, 4, 3)
+    origins[..., 2] -= params.geometry.wheel_radius
+    vectors = np.zeros_like(origins)
+    vectors[..., 1] = np.asarray(result.creep_force, dtype=float)[idx] / scale
+    nf = len(idx)
+    rec.log("creep_force/arrows", rr.Arrows3D.from_fields(
+        colors=[COLORS["creep"]], radii=0.05,
+        labels=[f"creep force, wheelset {j} ({CREEP_ARROW:g} m = {scale * CREEP_ARROW / 1e3:.3g} kN)"
+                for j in WHEELSET_NUMBERS], show_labels=False), static=True)
+    rec.send_columns("creep_force/arrows", indexes=frames, columns=rr.Arrows3D.columns(
+        origins=origins.reshape(-1, 3), vectors=vectors.reshape(-1, 3)).partition([4] * nf))
 
 
 def _log_comfort(rec: rr.RecordingStream, result: Result, style: RunStyle) -> None:
@@ -328,13 +407,15 @@ class UnderPrefix:
 @dataclass(frozen=True)
 class Drawing:
     """How runs are drawn: exaggeration, 3D rate, reference of the motion, hysteresis scales,
-    and a flexible car body's bending factor (None: a rigid car body)."""
+    a flexible car body's bending factor (None: a rigid car body) and the full vehicle's creep
+    arrows' scale."""
 
     exaggeration: float
     fps: float
     about_track: bool
     scales: dict[str, tuple[float, float]]
     bending: float | None = None
+    creep: float = 1.0  # N per m of a full vehicle's creep arrows (creep_scale)
 
 
 def log_run(rec: Any, result: Result, params: Params, drawing: Drawing, style: RunStyle) -> None:
@@ -347,7 +428,10 @@ def log_run(rec: Any, result: Result, params: Params, drawing: Drawing, style: R
     frames = [rr.TimeColumn(TIMELINE, duration=np.asarray(result.t, dtype=float)[idx])]
     scene = scene_model(result, params)
     bending = drawn_offsets(result, beam_of(params, scene.hinge_x), idx, ex, drawing.bending) if bent else None
-    _log_frames(rec, frames, kinematics(scene, result, params, idx, ex, plane, bending))
+    kin = kinematics(scene, result, params, idx, ex, plane, bending)
+    _log_frames(rec, frames, kin)
+    if is_full(result):
+        _log_creep_arrows(rec, frames, result, idx, kin, drawing.creep, params)
     if bending is not None:
         _log_bent_car_body(rec, frames, params, bending, ex)
     _log_rails(rec, frames, result, params, idx, ex, plane)

@@ -2,7 +2,7 @@
 
 One job: evaluate each run with the functions ``railmr run`` uses (``Result.metrics`` from the
 settle time, :func:`railmr_mj.analysis.comfort.comfort_block` and
-:func:`railmr_mj.analysis.comfort.notes`) and write them as the Markdown table of the summary
+:func:`railmr_mj.apps.sweep_case.comfort_notes`) and write them as the Markdown table of the summary
 view, in the number formats of ``railmr run``'s text (``.4e`` for the RMS set, ``.4g`` for the
 ride-comfort indices), so the recording and the command cannot disagree. No Rerun here.
 """
@@ -17,6 +17,7 @@ import numpy as np
 
 from railmr_mj import defaults
 from railmr_mj.analysis import comfort
+from railmr_mj.apps.sweep_case import comfort_notes
 from railmr_mj.metric_registry import METRICS, metric_units
 from railmr_mj.sim.scenario import Result
 
@@ -59,7 +60,7 @@ def run_metrics(result: Result, label: str, t_start: float | None = None) -> Run
     start = settle_time(result) if t_start is None else float(t_start)
     metrics = result.metrics(start)
     return RunMetrics(label, start, metrics, comfort.comfort_block(metrics),
-                      comfort.notes(_duration(result) - start))
+                      comfort_notes(_duration(result) - start, result))
 
 
 def worst_point(run: RunMetrics) -> str:
@@ -96,8 +97,16 @@ def _row(name: str, unit: str, cells: Sequence[str], changes: Sequence[str]) -> 
     return "| " + " | ".join([name, unit, *cells, *changes]) + " |"
 
 
+def _comfort_indices(run: RunMetrics) -> list[str]:
+    """The comfort indices of a run's block, in its order: the vertical ones
+    (:data:`railmr_mj.analysis.comfort.INDICES`), then those the registry adds for it (the full
+    vehicle's lateral indices and ``n_mv``)."""
+    return list(dict.fromkeys(i for loc in comfort.LOCATIONS if loc in run.comfort for i in run.comfort[loc]))
+
+
 def metrics_markdown(runs: Sequence[RunMetrics], colors: Mapping[str, str]) -> str:
-    """The summary's table: ride comfort first (Wb RMS at every location on top), then the RMS set.
+    """The summary's table: ride comfort first (Wb RMS at every location on top; a full
+    vehicle's lateral indices after the vertical ones), then the RMS set (and the lateral RMS set).
 
     ``colors``: the name of each run's line colour. With several runs a column per run after
     the first gives its change against the first run (%)."""
@@ -106,14 +115,14 @@ def metrics_markdown(runs: Sequence[RunMetrics], colors: Mapping[str, str]) -> s
     lines = [f"**{METRICS_TITLE}, t ≥ {first.t_start:g} s** (the numbers `railmr run` prints; "
              "Wb weighting unless named, docs/model.md §8).", ""]
     lines += _header(runs, colors, "comfort index")
-    for index in comfort.INDICES:
+    for index in _comfort_indices(first):
         for loc in comfort.LOCATIONS:
             if loc not in first.comfort:
                 continue
-            values = [r.comfort[loc][index] for r in runs]
+            values = [r.comfort[loc].get(index) for r in runs]
             nums = [np.nan if v is None else v for v in values]
-            lines.append(_row(f"{loc} {index}", comfort.INDEX_UNITS[index], [comfort_cell(v) for v in values],
-                              [_change(v, nums[0]) for v in nums[1:]]))
+            lines.append(_row(f"{loc} {index}", units[comfort.metric_name(loc, index)],
+                              [comfort_cell(v) for v in values], [_change(v, nums[0]) for v in nums[1:]]))
     wz = {r.label: r.metrics[comfort.metric_name("car", "sperling_wz")] for r in runs}
     lines += ["", "Sperling Wz of the car body: " + "; ".join(
         f"`{label}` {value:.2f}, {comfort.sperling_band(value)}" for label, value in wz.items()), ""]

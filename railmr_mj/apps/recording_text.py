@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from railmr_mj.analysis import comfort
+from railmr_mj.apps.recording_entities import flange_clearance
 from railmr_mj.apps.recording_metrics import RunMetrics, metric_cell
 from railmr_mj.model.params import Params
 from railmr_mj.sim.scenario import Result
@@ -35,6 +36,8 @@ class SceneText:
     about_track: bool  # motions exaggerated about the rail plane (True) or the design position
     damper_offset: float  # m, the damper lines drawn ahead of their secondary springs
     bending: float | None = None  # a flexible car body's bending factor; None: rigid
+    lateral: bool = False  # the full vehicle: its lateral motion and creep forces are drawn
+    creep: float = 1.0  # N per m of the creep arrows (recording_log.creep_scale)
 
 
 def _bending_line(scene: SceneText) -> list[str]:
@@ -58,12 +61,22 @@ def _run_line(result: Result, params: Params) -> str:
             f"({params.vehicle.V * 3.6:.4g} km/h); {duration:g} s at dt = {result.dt:g} s.")
 
 
+def _lateral_line(scene: SceneText) -> list[str]:
+    if not scene.lateral:
+        return []
+    about = ("about the line through the track centreline under the four wheelsets (that line at "
+             "true scale)" if scene.about_track else "about the design position")
+    return ["", f"**Full vehicle: the lateral motion and yaw are drawn ×{scene.exaggeration:g} too**, "
+            f"{about}; **magenta** arrows: the creep forces on the wheelsets "
+            f"(1 m = {scene.creep / 1e3:.3g} kN)."]
+
+
 def _scene_lines(scene: SceneText, dt: float) -> list[str]:
     about = ("about the plane through the 8 wheel-rail contact heights (that plane at true scale)"
              if scene.about_track else "about the design position")
     return [f"**3D: all motions ×{scene.exaggeration:g}**, {about}. The vehicle stays at x = 0 and "
             f"the track runs under it. 3D at {scene.fps:g} Hz, plots at {1 / dt:g} Hz.",
-            *_bending_line(scene), "", _COLOR_KEY]
+            *_bending_line(scene), *_lateral_line(scene), "", _COLOR_KEY]
 
 
 def about(result: Result, params: Params, scene: SceneText) -> str:
@@ -126,11 +139,39 @@ def _details_scene(scene: SceneText, dt: float) -> list[str]:
             "the analytic engine's axis is the modal superposition Σφ_k(x)·η_k, the MuJoCo engine's "
             "its chain's segments; the rigid part is the motion the modes carry none of "
             "(docs/model.md §9). The springs, dampers and points on the car body follow the bend."]),
+        *([] if not scene.lateral else [
+            f"- **The full vehicle's lateral displacements and yaws are drawn ×{scene.exaggeration:g}**, "
+            "the factor of the vertical motions"
+            + (", about the least-squares line through the track centreline under the four wheelsets "
+               "(its offset and direction at true scale), as the rails' lateral positions"
+               if scene.about_track else ", about the design position")
+            + ". Each body (car body, bogie, wheelset) and every point on it is moved sideways and "
+            "turned about its own centre after the MJCF's kinematics of its vertical motion "
+            "(the MJCF is the vertical model's). Roll is the vertical model's coordinate.",
+            f"- The creep forces (positive left) are the magenta arrows at the wheelsets, "
+            f"1 m per {scene.creep / 1e3:.4g} kN."]),
         "",
     ]
 
 
-def _details_series(scales: Mapping[str, tuple[float, float]], floor: bool = False) -> list[str]:
+def _details_lateral() -> list[str]:
+    """The full vehicle's series (docs/model.md §11.7)."""
+    delta = flange_clearance()
+    return [
+        "- Full vehicle: `acceleration/car/lateral` and `acceleration/passenger_lateral/*`: lateral "
+        "acceleration (m/s², positive left) at the car-body centre and the passenger points "
+        "(a_y = ÿ_c + x_p·ψ̈_c + z_p·θ̈_c); `displacement/car/{lateral,yaw}` (m, rad);",
+        "  `wheelset_lateral/<j>`: wheelset lateral displacement from the track centreline (m) beside "
+        f"`flange_clearance/{{left,right}}` = ±{delta * 1e3:g} mm, the flange clearance of the "
+        "nonlinear contact (lateral_textbook.toml [nonlinear]; this linear run has no flange);",
+        "  `creep_force/<j>`: lateral wheel–rail force on wheelset j (N, positive left: creep and "
+        "gravitational stiffness); `comfort/<location>/wd`: Wd-weighted lateral acceleration (m/s², "
+        "ISO 2631-1 / EN 12299).",
+    ]
+
+
+def _details_series(scales: Mapping[str, tuple[float, float]], floor: bool = False,
+                    lateral: bool = False) -> list[str]:
     lines = [
         "## Time series (SI)",
         "- `acceleration/car/*`: car-body vertical (m/s²), pitch and roll (rad/s²), at its centre "
@@ -146,6 +187,7 @@ def _details_series(scales: Mapping[str, tuple[float, float]], floor: bool = Fal
         "- `comfort/<location>/wb`: Wb-weighted vertical acceleration (m/s², ISO 2631-4 / "
         "EN 12299) at the car-body centre and the passenger points; `comfort/<location>/cc_z`: "
         f"EN 12299 continuous comfort C_Cz(t), its {comfort.CC_WINDOW:g} s running RMS (m/s²).",
+        *(_details_lateral() if lateral else []),
         "",
         "## Hysteresis",
         "x = deflection rate / scale, y = −force / scale (2D views draw y down, so positive "
@@ -167,7 +209,7 @@ def details(result: Result, params: Params, scene: SceneText,
              f"- {len(result.t)} samples, dt = {result.dt:g} s; parameters sha256 "
              f"{params.digest()[:16]}…", ""]
     lines += _details_scene(scene, result.dt)
-    lines += _details_series(scales, result.floor is not None)
+    lines += _details_series(scales, result.floor is not None, result.lateral is not None)
     if manifest is not None:
         lines += ["", "## Manifest", "```json", json.dumps(manifest, indent=1), "```"]
     return "\n".join(lines) + "\n"

@@ -9,7 +9,8 @@ track, laid out for a 1600×1000 or 1920×1080 window:
 - right: the car body's column of plots beside a tab per passenger point (the one with the
   largest Wb RMS open): the Wb-weighted vertical acceleration of each run, its difference to
   the first run (comparisons), the running Wb RMS from the settle time on and the running
-  comfort index C_Cz(t) of EN 12299 (runs of at least one 5 s window).
+  comfort index C_Cz(t) of EN 12299 (runs of at least one 5 s window); a full-vehicle run also
+  its Wd-weighted lateral acceleration (``comfort/<location>/wd``).
 
 Every plot has one line per run in the run's colour (:func:`railmr_mj.apps.layout.run_colors`,
 the colours of every other view) and a legend naming the run by its mode label; every view has
@@ -52,13 +53,15 @@ class SummaryRun:
 class SummaryPlan:
     """What the summary shows: the runs (the first is the reference of the differences), the
     settle time t_start and the duration (s), the passenger point whose tab opens, and whether
-    the runs are long enough for C_Cz(t)."""
+    the runs are long enough for C_Cz(t); ``lateral``: the runs are of the full vehicle (their
+    lateral series and creep arrows are drawn)."""
 
     runs: tuple[SummaryRun, ...]
     t_start: float
     duration: float
     focus: str
     continuous_comfort: bool
+    lateral: bool = False
 
 
 def location_title(loc: str) -> str:
@@ -101,6 +104,8 @@ def _column(plan: SummaryPlan, loc: str) -> rrb.Vertical:
     """The plots of one location, top to bottom."""
     where, runs, end = location_title(loc), plan.runs, plan.duration
     views = [_plot(f"{where}: Wb-weighted vertical acceleration (m/s²)", runs, "wb", loc, True, end)]
+    if plan.lateral:
+        views.append(_plot(f"{where}: Wd-weighted lateral acceleration (m/s²)", runs, "wd", loc, True, end))
     if len(runs) > 1:
         views.append(_plot(f"{where}: Wb-weighted, run − {runs[0].label} (m/s²)", runs[1:], DIFFERENCE, loc,
                            False, end))
