@@ -13,6 +13,11 @@ next call (an empty or truncated one runs again). At the end ``<out>/results.csv
 ``<out>/results.parquet`` are rewritten from the per-run files, one row per case of this
 spec and of the sweeps run into the same folder before (``sweep.json`` lists them).
 
+A spec has one vehicle model (``model``: ``vertical``, the default, or ``full``, the full vehicle
+with lateral dynamics, docs/lateral.md): it is in every case's id and replay command, and a
+table holding full-vehicle runs gains a ``model`` column beside the lateral metrics' values (a
+vertical sweep's table is what it was). A spec listing several models is refused in one line.
+
 A case runs exactly what ``railmr run`` with its replay command runs (the same loading,
 track, controller and Scenario), so results are bit-identical whichever backend runs them:
 every random input is drawn from the case's own seed, nothing from global state.
