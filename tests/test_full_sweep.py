@@ -14,10 +14,10 @@ import pytest
 
 from railmr_mj.apps import cli
 from railmr_mj.apps.results_frame import load_results
+from railmr_mj.apps.study_folder import StudyMismatch
 from railmr_mj.apps.sweep import SweepError, SweepSpec, run_sweep
 from railmr_mj.apps.sweep_files import MODEL_COLUMN, column_types
 from railmr_mj.apps.sweep_spec import Case
-from railmr_mj.apps.study_folder import StudyMismatch
 from railmr_mj.metric_registry import METRICS, load_builtins
 
 TINY = dict(seeds=[1, 2], duration=0.5, settle=0.2, engine="analytic", tracks=["fra6"])

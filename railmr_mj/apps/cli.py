@@ -25,7 +25,6 @@ from railmr_mj.apps.comfort_table import comfort_table
 from railmr_mj.apps.export import add_export, export_run
 from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.results_frame import run_frame
-from railmr_mj.apps.sweep_case import comfort_notes
 from railmr_mj.apps.run_args import (
     add_common,
     add_damper,
@@ -35,6 +34,7 @@ from railmr_mj.apps.run_args import (
     runspec_from_args,
     warn_short_run,
 )
+from railmr_mj.apps.sweep_case import comfort_notes
 from railmr_mj.jsonable import dumps
 from railmr_mj.manifest import manifest
 from railmr_mj.messages import choice_hint, one_line
