@@ -74,7 +74,7 @@ def test_a_full_run_recording_has_the_lateral_entities_and_motion(recorded):
     for ent in lateral_entities():
         rows = 2 if ent.startswith("flange_clearance/") else n  # ±δ: its first and last sample
         assert temporal[f"/{ent}"] == rows, ent
-    assert values["/flange_clearance/left"]["Scalars:scalars"] == [[flange_clearance()]] * 2
+    assert values["/flange_clearance/left"]["Scalars:scalars"] == [[flange_clearance(res)]] * 2 == [[0.0075]] * 2
     np.testing.assert_array_equal(np.ravel(values["/wheelset_lateral/2"]["Scalars:scalars"]),
                                   res.wheelset_lateral[:, 1])
     np.testing.assert_array_equal(np.ravel(values["/creep_force/4"]["Scalars:scalars"]), res.creep_force[:, 3])

@@ -13,7 +13,7 @@ import numpy as np
 
 from railmr_mj.analysis import comfort
 from railmr_mj.model.params import Params
-from railmr_mj.model.textbook_lateral import load_textbook
+from railmr_mj.model.vehicle_full_nonlinear import load_full_nonlinear
 from railmr_mj.sim.mujoco.builder import TRUCK_BODY
 from railmr_mj.sim.mujoco.model import load_model
 from railmr_mj.vocabulary import DAMPERS, PASSENGER_POINTS, RAIL_INPUTS, TABLE3_KEYS, WHEELSET_NUMBERS
@@ -74,12 +74,14 @@ def is_full(result) -> bool:
     return getattr(result, "lateral", None) is not None
 
 
-def flange_clearance() -> float:
-    """δ (m): the lateral play of a wheelset before its flange touches a rail, that of the
-    nonlinear contact (``lateral_textbook.toml`` ``[nonlinear]``, the value the nonlinear full
-    vehicle is analysed with, docs/lateral.md). The linear run has no flange: the recording
-    draws ±δ beside the wheelsets' lateral displacement to show how close to it they run."""
-    return float(load_textbook().nonlinear.flange_clearance)
+def flange_clearance(result) -> float:
+    """δ (m): the lateral play of a wheelset before its flange touches a rail, that of the full
+    vehicle's nonlinear contact (``lateral_vehicle.toml`` ``[nonlinear]``, overridden by the run's
+    ``--params``: the value ``railmr stability --model full --nonlinear`` uses). The linear run
+    has no flange: the recording draws ±δ beside the wheelsets' lateral displacement to show how
+    close to it they run. A Result without a RunSpec takes the shipped file's."""
+    spec = getattr(result, "spec", None)
+    return float(load_full_nonlinear(None if spec is None else spec.params).nonlinear.flange_clearance)
 
 
 def lateral_entities() -> list[str]:

@@ -313,7 +313,7 @@ def _log_lateral_series(rec: rr.RecordingStream, result: Result, style: RunStyle
                 style.series(f"{p} lateral (m/s²)", None))
     for key, (unit, col) in LATERAL_DISPLACEMENT.items():
         _series(rec, full, f"displacement/car/{key}", result.q[:, col], style.series(f"{key} ({unit})", None))
-    delta = flange_clearance()
+    delta = flange_clearance(result)
     ends = [rr.TimeColumn(TIMELINE, duration=t[[0, -1]])]
     for side, sign in zip(FLANGE_SIDES, (1.0, -1.0)):
         _series(rec, ends, f"flange_clearance/{side}", np.full(2, sign * delta),

@@ -154,16 +154,16 @@ def _details_scene(scene: SceneText, dt: float) -> list[str]:
     ]
 
 
-def _details_lateral() -> list[str]:
+def _details_lateral(result: Result) -> list[str]:
     """The full vehicle's series (docs/model.md §11.7)."""
-    delta = flange_clearance()
+    delta = flange_clearance(result)
     return [
         "- Full vehicle: `acceleration/car/lateral` and `acceleration/passenger_lateral/*`: lateral "
         "acceleration (m/s², positive left) at the car-body centre and the passenger points "
         "(a_y = ÿ_c + x_p·ψ̈_c + z_p·θ̈_c); `displacement/car/{lateral,yaw}` (m, rad);",
         "  `wheelset_lateral/<j>`: wheelset lateral displacement from the track centreline (m) beside "
         f"`flange_clearance/{{left,right}}` = ±{delta * 1e3:g} mm, the flange clearance of the "
-        "nonlinear contact (lateral_textbook.toml [nonlinear]; this linear run has no flange);",
+        "nonlinear contact (lateral_vehicle.toml [nonlinear], or --params'; this linear run has no flange);",
         "  `creep_force/<j>`: lateral wheel–rail force on wheelset j (N, positive left: creep and "
         "gravitational stiffness); `comfort/<location>/wd`: Wd-weighted lateral acceleration (m/s², "
         "ISO 2631-1 / EN 12299).",
@@ -171,7 +171,7 @@ def _details_lateral() -> list[str]:
 
 
 def _details_series(scales: Mapping[str, tuple[float, float]], floor: bool = False,
-                    lateral: bool = False) -> list[str]:
+                    lateral: Result | None = None) -> list[str]:
     lines = [
         "## Time series (SI)",
         "- `acceleration/car/*`: car-body vertical (m/s²), pitch and roll (rad/s²), at its centre "
@@ -187,7 +187,7 @@ def _details_series(scales: Mapping[str, tuple[float, float]], floor: bool = Fal
         "- `comfort/<location>/wb`: Wb-weighted vertical acceleration (m/s², ISO 2631-4 / "
         "EN 12299) at the car-body centre and the passenger points; `comfort/<location>/cc_z`: "
         f"EN 12299 continuous comfort C_Cz(t), its {comfort.CC_WINDOW:g} s running RMS (m/s²).",
-        *(_details_lateral() if lateral else []),
+        *(_details_lateral(lateral) if lateral is not None else []),
         "",
         "## Hysteresis",
         "x = deflection rate / scale, y = −force / scale (2D views draw y down, so positive "
@@ -209,7 +209,7 @@ def details(result: Result, params: Params, scene: SceneText,
              f"- {len(result.t)} samples, dt = {result.dt:g} s; parameters sha256 "
              f"{params.digest()[:16]}…", ""]
     lines += _details_scene(scene, result.dt)
-    lines += _details_series(scales, result.floor is not None, result.lateral is not None)
+    lines += _details_series(scales, result.floor is not None, result if result.lateral is not None else None)
     if manifest is not None:
         lines += ["", "## Manifest", "```json", json.dumps(manifest, indent=1), "```"]
     return "\n".join(lines) + "\n"
