@@ -34,6 +34,7 @@ from railmr_mj.apps.run_args import (
     runspec_from_args,
     warn_short_run,
 )
+from railmr_mj.apps.sweep_case import comfort_notes
 from railmr_mj.jsonable import dumps
 from railmr_mj.manifest import manifest
 from railmr_mj.messages import choice_hint, one_line
@@ -128,13 +129,8 @@ def run_report(spec: RunSpec, res: Result, params: Params) -> dict:
 
 
 def _comfort_notes(span: float, res: Result) -> list[str]:
-    """The comfort notes of a run: the vertical ones, and with a lateral acceleration (the full
-    model) the lateral ones instead of the note that there is none."""
-    notes = comfort.notes(span)
-    if res.lateral is None:
-        return notes
-    # The full model has the lateral part whose absence comfort.notes' first note states.
-    return notes[1:] + comfort_lateral.lateral_notes(span)
+    """The comfort notes of a run (a sweep's summary.json holds the same: ``sweep_case.comfort_notes``)."""
+    return comfort_notes(span, res)
 
 
 def _level_label(spec: RunSpec) -> str | None:
@@ -277,9 +273,6 @@ def _export_run(folder: Path, r: _Run, formats: list[str]) -> list[Path]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     modes = run_modes(args.mode)
-    if args.rerun and args.model != "vertical":
-        raise UsageError("--rerun records the vertical model; a recording of --model full is not "
-                         "built yet")
     if args.export and not args.out:  # before the runs: a flag that would do nothing is an error
         raise UsageError("--export writes beside summary.json: give --out DIR too")
     runs = [_simulate_mode(args, mode) for mode in modes]
