@@ -95,8 +95,8 @@ def test_a_spec_with_several_models_or_a_model_it_cannot_run_is_refused(tmp_path
         SweepSpec.from_toml(toml)
     with pytest.raises(SweepError, match="unknown model 'ful'.*full"):
         SweepSpec(model="ful")
-    with pytest.raises(SweepError, match="analytic engine only"):
-        SweepSpec(model="full", engine="mujoco", **{k: v for k, v in TINY.items() if k != "engine"}).cases()
+    with pytest.raises(SweepError, match="lateral-skyhook acts on devices of the full vehicle"):
+        SweepSpec(**{**TINY, "modes": ["passive", "lateral-skyhook"]})
 
 
 def test_a_vertical_sweep_keeps_its_columns_ids_and_files(tmp_path):

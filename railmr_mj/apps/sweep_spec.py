@@ -312,6 +312,9 @@ class SweepSpec:
         for m in self.modes:
             if m not in modes:
                 raise SweepError(unknown_name("mode", m, modes))
+            if self.model in MODELS and self.model not in MODES[m].models:
+                raise SweepError(f"mode {m} acts on devices of the {' or '.join(MODES[m].models)} "
+                                 f"vehicle model only: sweep it with model = {MODES[m].models[0]!r}")
         if self.engine not in ENGINES:
             raise SweepError(unknown_name("engine", self.engine, ENGINES))
         if not isinstance(self.damper, str):
