@@ -64,6 +64,7 @@ nav:
       - The damper semiactive control needs: damper_map.md
       - Ride comfort: comfort.md
       - Results in pandas and MATLAB: results.md
+      - Running on a cluster: cluster.md
       - Controllers: controllers.md
       - Extending railmr: extending.md
   - Reference:
