@@ -3,7 +3,8 @@
 The same ``railmr sweep`` or ``railmr compare`` gives the same results table, the same run
 summaries and (for a comparison) the same ``compare.json``, ``compare.md``, best passive damper
 files and ``--json`` output, bit for bit, whether its runs go to 1 worker (this process) or 2
-(the process pool), and when the study was interrupted and then resumed. Only what measures the
+(the process pool), and when the study was interrupted and then resumed (a comparison: resumed on
+2 workers, against the uninterrupted one on 1). Only what measures the
 machine differs: wall times and the manifests' creation time.
 
 Neither command runs its cases on the batch engine (``railmr_mj/sim/engines/analytic_batch.py``:
@@ -12,7 +13,7 @@ tested is that :func:`run_batch` of a study's cases gives the numbers of its run
 study moved to the batch engine would keep them. ``tests/test_batch.py`` proves the batch's
 time series equal to the single runs'; here it is the study's own cases and files.
 
-Tiny studies (0.3 s and 0.4 s runs, analytic engine), each run once per module.
+Tiny studies (0.3 s and 0.2 s runs, analytic engine), each run once per module.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ from railmr_mj.sim.engines.analytic_batch import run_batch
 # 2 modes × 2 levels × 2 seeds: level 1e5 diverges, so failed runs are part of the table too.
 SWEEP = ["sweep", "--modes", "passive-on,skyhook", "--levels", "1,1e5", "--seeds", "1,2",
          "--duration", "0.3", "--settle", "0", "--engine", "analytic", "--no-progress", "--json"]
-# 3 rows (skyhook and the two references) × 2 seeds; the metrics start at 0.2 s (half the run).
-COMPARE = ["compare", "--controllers", "skyhook", "--seeds", "1,2", "--duration", "0.4",
+# 3 rows (skyhook and the two references) × 2 seeds; the metrics start at 0.1 s (half the run).
+COMPARE = ["compare", "--controllers", "skyhook", "--seeds", "1,2", "--duration", "0.2",
            "--engine", "analytic", "--no-progress", "--json"]
 MACHINE = ("wall_time_s", "created_utc")  # what measures the machine, not the study
 WALL = re.compile(r"Wall time \d+ s\.")
@@ -152,36 +153,27 @@ def test_a_resumed_sweep_gives_the_table_of_an_uninterrupted_one(sweeps):
 
 @pytest.fixture(scope="module")
 def comparisons(tmp_path_factory) -> dict[str, Path]:
-    """The comparison, run into three folders: on 1 worker, on 2, interrupted then resumed."""
+    """The comparison, run into two folders: on 1 worker; and interrupted (a copy of the first,
+    as :func:`_interrupt` leaves it, with one more run lost and the best passive damper's
+    search cut between its two files), then resumed on 2 workers (the pool runs half the runs)."""
     base = tmp_path_factory.mktemp("determinism_compare")
-    folders, printed = {}, {}
-    for workers in (1, 2):
-        folders[workers] = base / f"workers{workers}"
-        if workers == 2:  # its search for the best passive damper is this process's, whatever
-            # the workers: the first one's, reused (the resume below searches again)
-            shutil.copytree(folders[1] / "passive-best", folders[2] / "passive-best")
-        rc, printed[workers] = _railmr([*COMPARE, "--workers", workers, "--out", folders[workers]])
-        assert rc == 0
-    assert printed[1] == printed[2] and json.loads(printed[1])["skyhook"]["comfort"]["car"]["wb_rms"] > 0
-    resumed = folders["resumed"] = base / "resumed"
-    shutil.copytree(folders[1], resumed)
+    one, resumed = base / "workers1", base / "resumed"
+    rc, printed = _railmr([*COMPARE, "--workers", 1, "--out", one])
+    assert rc == 0 and json.loads(printed)["skyhook"]["comfort"]["car"]["wb_rms"] > 0
+    shutil.copytree(one, resumed)
     _interrupt(resumed)
-    # Interrupted between the best passive damper's two files: its search runs again.
+    shutil.rmtree(sorted(resumed.glob("runs/*/summary.json"))[-1].parent)
     (record,) = resumed.glob("passive-best/*.json")
-    record.unlink()
-    rc, out = _railmr([*COMPARE, "--workers", 1, "--out", resumed])
-    assert rc == 0 and out == printed[1]
-    return folders
+    record.unlink()  # so the search runs again
+    rc, out = _railmr([*COMPARE, "--workers", 2, "--out", resumed])
+    assert rc == 0 and out == printed
+    return {1: one, "resumed": resumed}
 
 
-@pytest.mark.slow  # a process pool's start and 3 small comparisons
-def test_a_comparison_gives_the_same_reports_on_one_or_two_workers(comparisons):
-    _assert_same_study(comparisons[2], comparisons[1])
-    assert len(_csv_table(comparisons[1])) == 3 * 2
-
-
-def test_a_resumed_comparison_gives_the_reports_of_an_uninterrupted_one(comparisons):
+@pytest.mark.slow  # a process pool's start and 2 small comparisons
+def test_a_comparison_resumed_on_two_workers_gives_the_reports_of_one_uninterrupted_on_one(comparisons):
     _assert_same_study(comparisons["resumed"], comparisons[1])
+    assert len(_csv_table(comparisons[1])) == 3 * 2
 
 
 def _batches(cases) -> list[list]:

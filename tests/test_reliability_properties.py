@@ -23,12 +23,13 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
+from hostile import fingerprint
 
 from railmr_mj.apps.cli import main
 from railmr_mj.apps.sweep_spec import SweepError, SweepSpec
-from railmr_mj.model.params import default_params, params_to_toml
+from railmr_mj.model.params import default_params, load_params, params_to_toml
 
 EXAMPLES = int(os.environ.get("RAILMR_PROPERTY_EXAMPLES", "12"))
 PROFILE = settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
@@ -174,3 +175,123 @@ def test_any_sweep_file_is_a_spec_or_one_error(folder, data):
         assert "\n" not in str(exc) and str(exc)
         return
     assert spec.duration > 0 and math.isfinite(spec.duration) and spec.seeds
+
+
+# --- damper test records (railmr damper check / fit) -------------------------------------------
+
+DAMPER_FAULTS = ("header", "rows", "step", "stroke", "force", "command", "cell", "swap", "repeat", "short")
+
+
+@st.composite
+def damper_files(draw) -> str:
+    """A damper test record (a sine stroke, a force and a command, rows every ``step`` s), whole
+    in 1 of 3, else with one fault: a header with a column missing, extra or twice (or none), too
+    few rows or none, a step huge or tiny, a stroke, force or command zero, tiny or absurd, one
+    cell huge, non-finite or no number, two rows swapped (t not increasing), a row repeated, or
+    a short row."""
+    fault = draw(st.sampled_from(("none",) * 5 + DAMPER_FAULTS))
+    header, n, step, stroke, force, command = "t,x,F,v", 60, 1e-3, 0.01, 1e3, 1.0
+    if fault == "none":  # the whole records vary too: columns, step, command steps
+        header = draw(st.sampled_from(["t,x,F,v", "t,x,F,i", "t,x,xdot,F,v", "F,v,x,t"]))
+        step = draw(st.sampled_from([1e-3, 2e-3, 5e-4]))
+        command = draw(st.sampled_from([1.0, 0.0, math.nan]))  # nan: three steps, 0, 1 and 2
+    elif fault == "header":
+        header = draw(st.sampled_from(["t,x,F", "t,x,F,v,w", "t,t,F,v", "t,x,F,v,i", "x,F,v", ""]))
+    elif fault == "rows":
+        n = draw(st.sampled_from([0, 1, 9]))
+    elif fault == "step":
+        step = draw(st.sampled_from([30.0, 1e3, 1e-300]))  # 30 s: a record of half an hour
+    elif fault == "stroke":
+        stroke = draw(st.sampled_from([10.0, 1e-300, 0.0]))  # m (10: mm read as m)
+    elif fault == "force":
+        force = draw(st.sampled_from([1e12, 1e-300, 0.0]))  # N
+    elif fault == "command":
+        command = draw(st.sampled_from([-1.0, 1e300, 5e3]))
+    rows = _damper_rows(header, n, step, stroke, force, command)
+    k = draw(st.integers(0, max(0, n - 2)))
+    if fault == "cell":
+        value = draw(EXTREMES)
+        rows[k][draw(st.integers(0, len(rows[k]) - 1))] = value if isinstance(value, str) else repr(value)
+    elif fault == "swap":
+        rows[k], rows[k + 1] = rows[k + 1], rows[k]
+    elif fault == "repeat":
+        rows[k + 1] = rows[k]
+    elif fault == "short":
+        rows[k].pop()
+    event(f"fault {fault}")
+    return _damper_text(header, rows)
+
+
+def _damper_rows(header: str, n: int, step: float, stroke: float, force: float, command: float) -> list[list[str]]:
+    """``n`` rows every ``step`` s of a sine stroke (m), a force (N) of the same frequency a
+    little ahead of it, and the command (nan: three steps, 0, 1 and 2), in the header's columns."""
+    columns = header.split(",") if header else ["t", "x", "F", "v"]
+    w = 0.1 * min(1.0, 1e-3 / step)  # rad per row: a stroke rate of 0.1·stroke per ms at most
+
+    def cell(name: str, k: int) -> str:
+        value = {"t": k * step, "x": stroke * math.sin(w * k), "xdot": stroke * w / step * math.cos(w * k),
+                 "F": force * math.sin(w * k + 0.5), "v": command if command == command else k * 3 // n,
+                 "i": command if command == command else k * 3 // n}.get(name, 1.0)
+        return repr(float(value))
+
+    return [[cell(c, k) for c in columns] for k in range(n)]
+
+
+def _damper_text(header: str, rows: list[list[str]]) -> str:
+    return "\n".join(([header] if header else []) + [",".join(r) for r in rows]) + "\n"
+
+
+def _damper_record(**change) -> str:
+    """A whole record (60 rows at 1 kHz, 10 mm, 1 kN, 1 V) with ``change`` to its arguments."""
+    args = {"header": "t,x,F,v", "n": 60, "step": 1e-3, "stroke": 0.01, "force": 1e3, "command": 1.0, **change}
+    return _damper_text(args["header"], _damper_rows(**args))
+
+
+@pytest.fixture(scope="module")
+def earlier_fit(folder) -> Path:
+    """A folder holding an earlier fit's files, which a refused record must leave as they are."""
+    out = folder / "fit"
+    out.mkdir()
+    (out / "fit.json").write_text('{"model": "spencer", "earlier": true}\n')
+    (out / "damper.toml").write_text("# an earlier fit\n[mr_damper]\nc0a = 21000.0\n")
+    return out
+
+
+@PROFILE
+@given(text=damper_files(), unit=st.sampled_from(["m", "mm"]), json_out=st.booleans())
+# Found here (issue 25): a force zero throughout and a command of 1e300 V printed NRMSE inf (the
+# JSON null), and 60 rows 1000 s apart replayed for minutes; all three are now refused.
+@example(text=_damper_record(force=0.0), unit="m", json_out=False)
+@example(text=_damper_record(command=1e300), unit="m", json_out=False)
+@example(text=_damper_record(step=1e3), unit="m", json_out=True)
+def test_any_damper_record_checks_or_fails_in_one_line(folder, text, unit, json_out):
+    path = folder / "record.csv"
+    path.write_text(text)
+    before = fingerprint(folder)
+    _assert_promise(*_railmr(["damper", "check", str(path), "--length-unit", unit, *(["--json"] * json_out)]),
+                    json_out)
+    assert fingerprint(folder) == before  # check writes nothing, and reads the record only
+
+
+@pytest.mark.slow  # a fit that runs draws a figure (≈ 0.5 s)
+@settings(PROFILE, max_examples=max(1, EXAMPLES // 3))
+@given(text=damper_files(), model=st.sampled_from(["bingham", "spencer"]))
+# Found here (issue 25): a plausible record the model cannot follow gave an internal error (a
+# relative uncertainty e^σ − 1 overflowed); now inf, "not identifiable", as for a singular JᵀJ.
+@example(text=_damper_record(), model="bingham")
+def test_any_damper_record_fits_or_fails_in_one_line_and_keeps_the_earlier_fit(folder, earlier_fit, text, model):
+    path = folder / "record.csv"
+    path.write_text(text)
+    before = fingerprint(earlier_fit)
+    rc, out, err = _railmr(["damper", "fit", str(path), "--model", model, "--out", str(earlier_fit),
+                            "--no-progress", "--json"])
+    _assert_promise(rc, out, err, True)
+    if rc != 0:
+        assert fingerprint(earlier_fit) == before  # a refused record leaves the earlier fit whole
+        return
+    doc = json.loads(out)
+    assert json.loads((earlier_fit / "fit.json").read_text()) == doc and doc["model"] == model
+    assert math.isfinite(doc["nrmse"]["train"]) and math.isfinite(doc["peak_error_N"])
+    load_params(damper=str(earlier_fit / "damper.toml"))  # what --damper FILE reads: a valid set
+    (earlier_fit / "fit.json").write_text('{"model": "spencer", "earlier": true}\n')  # the next example's
+    (earlier_fit / "damper.toml").write_text("# an earlier fit\n[mr_damper]\nc0a = 21000.0\n")

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -64,6 +65,7 @@ CONTINUE_ITERATIONS = 40  # the best start's, still on the search records
 REFINE_ITERATIONS = 3  # on the full records, from there
 _SPREAD = 1.0  # natural-log half-width of the random starts around the data's start (×e^±1)
 _MAX_SUBSTEP = 5e-5  # s: the engines' default damper sub-step (docs/model.md §3.5)
+_LOG_MAX = math.log(sys.float_info.max)  # the largest x with a finite e^x
 _A_START = 301.0  # Spencer et al.'s A (held; see the module docstring)
 
 
@@ -247,7 +249,9 @@ def _uncertainty(sol, free: list[str], samples: int) -> dict[str, float]:
         sd = np.sqrt(np.clip(np.diag(np.linalg.inv(sol.jac.T @ sol.jac)) * sigma2, 0.0, None))
     except np.linalg.LinAlgError:
         sd = np.full(len(free), math.inf)
-    return {k: float(math.expm1(s)) if math.isfinite(s) else math.inf for k, s in zip(free, sd)}
+    # A σ whose factor e^σ overflows is a parameter the records cannot tell: inf, as for a
+    # singular JᵀJ (math.expm1 raises OverflowError above ln(float max) ≈ 709.8).
+    return {k: float(math.expm1(s)) if s < _LOG_MAX else math.inf for k, s in zip(free, sd)}
 
 
 # --- the library's models (docs/model.md §3.13) ---------------------------------------------

@@ -23,6 +23,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from railmr_mj import defaults
 from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
 from railmr_mj.analysis.damper_map import parse_axis
@@ -33,7 +35,7 @@ from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.run_args import add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.sweep_spec import SweepSpec
 from railmr_mj.jsonable import dumps
-from railmr_mj.model.damper_record import LENGTH_UNITS, DamperRecord, read_damper_csv
+from railmr_mj.model.damper_record import LENGTH_UNITS, DamperDataError, DamperRecord, read_damper_csv
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
 from railmr_mj.model.track_level import SPELLINGS
 from railmr_mj.sim.engines import ENGINES
@@ -152,7 +154,12 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _records(paths: list[str], unit: str) -> list[DamperRecord]:
-    return [read_damper_csv(p, unit) for p in paths]
+    records = [read_damper_csv(p, unit) for p in paths]
+    for path, r in zip(paths, records):
+        if not np.any(r.force):  # else NRMSE = rms(F_model − F)/rms(F) is inf, and a fit divides by 0
+            raise DamperDataError(f"{path}: the force is zero at every sample; nothing to identify or "
+                                  "score (the NRMSE is relative to the force's RMS)")
+    return records
 
 
 def cmd_fit(args: argparse.Namespace) -> int:

@@ -12,8 +12,10 @@ Columns, with a header line naming them (any order, extra columns refused):
   5 samples): the least-squares slope of a local cubic, which differentiates measured
   displacement without amplifying its noise as a difference quotient does.
 
-Every value must be finite; a record whose rates or forces are absurd for a damper (|ẋ| above
-:data:`MAX_RATE` or |F| above :data:`MAX_FORCE`) is refused with the likely unit mistake named.
+Every value must be finite; a record whose rates, forces, commands or length are absurd for a
+damper (|ẋ| above :data:`MAX_RATE`, |F| above :data:`MAX_FORCE`, a command above
+:data:`MAX_COMMAND`, longer than :data:`MAX_DURATION`) is refused with the likely unit mistake
+named.
 """
 
 from __future__ import annotations
@@ -30,12 +32,16 @@ from scipy.signal import savgol_filter
 from railmr_mj.messages import clip, unknown_name
 
 __all__ = ["DamperRecord", "DamperDataError", "read_damper_csv", "LENGTH_UNITS", "RATE_WINDOW_S",
-           "MAX_RATE", "MAX_FORCE"]
+           "MAX_RATE", "MAX_FORCE", "MAX_COMMAND", "MAX_DURATION"]
 
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 100.0, "mm": 1000.0}  # units per metre
 RATE_WINDOW_S = 0.01  # s: the differentiator's window, short against a damper test's cycles (≥ 10 ms)
 MAX_RATE = 10.0  # m/s: no hydraulic damper test runs faster; above it x is likely in mm read as m
 MAX_FORCE = 1e7  # N: 10 MN; above it F is likely not in newtons
+MAX_COMMAND = 1e3  # V or A: MR dampers are driven at a few volts or amperes; above it, mV or mA
+# s: no damper test runs this long at one go, and the replay's cost grows with the length, not
+# the samples (5e-5 s damper sub-steps): 100 rows 1000 s apart took minutes per replay
+MAX_DURATION = 600.0
 MAX_SAMPLES = 20_000_000  # a bound on memory (about 1 GB of columns)
 _STEP_TOLERANCE = 0.01  # relative spread of the sample step accepted as constant
 
@@ -98,6 +104,9 @@ def read_damper_csv(path: str | Path, length_unit: str = "m") -> DamperRecord:
     columns = _read_columns(path)
     t = columns["t"]
     dt = _constant_step(path, t)
+    if t[-1] - t[0] > MAX_DURATION:
+        raise DamperDataError(f"{path}: the record lasts {t[-1] - t[0]:.3g} s, longer than {MAX_DURATION:g} s, "
+                              "which no damper test runs at one go; is t in ms (it is read in s)? Else cut it")
     scale = 1.0 / LENGTH_UNITS[length_unit]
     x = columns["x"] * scale
     measured = "xdot" in columns
@@ -189,6 +198,11 @@ def _check_plausible(path: Path, r: DamperRecord, length_unit: str) -> None:
         raise DamperDataError(f"{path}: force up to {force:.3g} N: is F in newtons?")
     if not np.any(np.abs(r.xdot) > 0) or math.isclose(float(np.ptp(r.x)), 0.0):
         raise DamperDataError(f"{path}: the displacement does not move; nothing to identify")
+    command = float(np.max(np.abs(r.command)))
+    unit = "V" if r.command_kind == "voltage" else "A"
+    if command > MAX_COMMAND:
+        raise DamperDataError(f"{path}: a command of {command:.3g} {unit}: above {MAX_COMMAND:g} {unit} no MR "
+                              f"damper is driven; is the command in m{unit}?")
     if r.command_kind == "voltage" and np.any(r.command < 0):
         raise DamperDataError(f"{path}: a negative command voltage ({float(r.command.min()):.3g} V)")
 
