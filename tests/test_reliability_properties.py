@@ -28,6 +28,7 @@ from hypothesis import strategies as st
 from hostile import fingerprint
 
 from railmr_mj.apps.cli import main
+from railmr_mj.apps.compare_spec import CompareSpec
 from railmr_mj.apps.sweep_spec import SweepError, SweepSpec
 from railmr_mj.model.params import default_params, load_params, params_to_toml
 
@@ -295,3 +296,84 @@ def test_any_damper_record_fits_or_fails_in_one_line_and_keeps_the_earlier_fit(f
     load_params(damper=str(earlier_fit / "damper.toml"))  # what --damper FILE reads: a valid set
     (earlier_fit / "fit.json").write_text('{"model": "spencer", "earlier": true}\n')  # the next example's
     (earlier_fit / "damper.toml").write_text("# an earlier fit\n[mr_damper]\nc0a = 21000.0\n")
+
+
+# --- compare specs (railmr compare flags, and the spec recorded in the folder) ------------------
+
+COMPARE = ["compare", "--controllers", "skyhook", "--seeds", "1", "--duration", "0.1", "--engine", "analytic",
+           "--workers", "1", "--no-progress"]  # a whole comparison: 3 runs and the passive-best search
+COMPARE_FAULTS = {
+    "--controllers": ["", "skyhoook", "skyhook,,passive-best", "passive-best", ",", "ideal-active,skyhook"],
+    "--speed-kmh": ["0", "-1", "nan", "1e300", "x", "1e-300", "5000", "100,100"],
+    "--seeds": ["0", "-1", "3-1", "x", "", "1e300", "9007199254740993", "1,1"],
+    "--levels": ["-1", "nan", "1e5", "paper", "papr", "inf"],
+    "--duration": ["0", "-1", "nan", "inf", "1e300", "1e-4", "x"],
+    "--tracks": ["nope", "periodic", "/nonexistent/track.csv", ""],
+    "--workers": ["0", "-1", "100000"],
+    "--engine": ["x"],
+    "--damper": ["nope", "/nonexistent/damper.toml"],
+}
+RECORDED = {  # what compare_spec.json of an earlier study in --out may hold
+    "another study": None,  # a valid spec of other settings (below)
+    "garbage": "{not json",
+    "a list": "[1, 2]",
+    "wrong types": '{"controllers": 3, "grid": {"seeds": "x", "duration": null}}',
+    "empty": "",
+}
+
+
+def _earlier_comparison(out: Path, recorded: str | None) -> None:
+    """``out`` as an earlier comparison left it: its spec (other settings: 0.2 s) and report."""
+    out.mkdir(parents=True, exist_ok=True)
+    if recorded is None:
+        spec = CompareSpec.from_flags("skyhook", seeds="1", duration=0.2, engine="analytic")
+        recorded = json.dumps(spec.to_dict(), indent=2) + "\n"
+    (out / "compare_spec.json").write_text(recorded)
+    (out / "compare.md").write_text("# the earlier study\n")
+
+
+FAULT_PAIRS = [(flag, value) for flag, values in COMPARE_FAULTS.items() for value in values]
+
+
+@pytest.mark.slow  # a comparison that runs takes about a second
+@settings(PROFILE, max_examples=max(1, EXAMPLES // 3))
+@given(faults=st.lists(st.sampled_from(FAULT_PAIRS), max_size=2, unique_by=lambda pair: pair[0]),
+       earlier=st.sampled_from([None, None, *RECORDED]), choice=st.sampled_from([[], [], ["--extend"], ["--replace"]]),
+       json_out=st.booleans())
+# Found here (issue 25): a comparison refused by a bound (exit 2) or whose best-passive search
+# diverged (exit 3) had already recorded its spec, so the corrected command was refused as
+# "another comparison"; and --replace moved the earlier study aside before the refusal.
+@example(faults=[("--duration", "1e300")], earlier=None, choice=[], json_out=False)
+@example(faults=[("--levels", "1e5")], earlier=None, choice=[], json_out=False)
+@example(faults=[("--speed-kmh", "5000")], earlier="another study", choice=["--replace"], json_out=True)
+def test_any_compare_flags_run_or_fail_in_one_line_and_keep_the_earlier_study(folder, faults, earlier, choice,
+                                                                               json_out):
+    """A comparison of the base flags with up to two of them replaced by bad (or odd) values,
+    into a fresh folder or one holding an earlier study (or a damaged spec of one), with or
+    without --extend or --replace: it runs (no nan in what it prints or writes), or stops in one
+    line (exit 2, or 3 for a diverging run) leaving the folder as it was."""
+    argv = list(COMPARE)
+    for flag, value in faults:
+        if flag in argv:
+            argv[argv.index(flag) + 1] = value
+        else:
+            argv += [flag, value]
+    out = folder / f"compare-{len(list(folder.glob('compare-*')))}"
+    if earlier is not None:
+        _earlier_comparison(out, RECORDED[earlier])
+    before = fingerprint(out) if out.exists() else {}
+    rc, printed, err = _railmr([*argv, *choice, "--out", str(out), *(["--json"] * json_out)])
+    event(f"exit {rc}")
+    if rc == 1:  # some runs failed: the report says so and the folder holds it
+        assert "internal error" not in err and "Traceback" not in err, err
+        assert (out / "compare.json").is_file()
+    else:
+        _assert_promise(rc, printed, err, json_out)
+    if rc in (2, 3):
+        assert (fingerprint(out) if out.exists() else {}) == before  # a refusal changes nothing
+    else:
+        assert not NAN_WORD.search((out / "compare.md").read_text())
+        json.loads((out / "compare.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in compare.json"))
+        if earlier == "another study" and choice == ["--replace"]:
+            (previous,) = out.glob("previous-*")
+            assert fingerprint(previous) == before  # moved aside whole

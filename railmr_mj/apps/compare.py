@@ -36,7 +36,7 @@ from railmr_mj.apps.export import add_export, export_folder
 from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.run_args import add_damper, add_design_model, add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.study_folder import EXISTING, add_existing, existing_choice
-from railmr_mj.apps.sweep import SweepError, run_cases
+from railmr_mj.apps.sweep import SweepError, preflight, run_cases
 from railmr_mj.jsonable import dumps
 from railmr_mj.messages import unknown_name
 from railmr_mj.model.track_level import SPELLINGS
@@ -119,6 +119,9 @@ def run_compare(spec: CompareSpec, out: str | Path, workers: int | None = None,
         raise SweepError(unknown_name("existing", existing, EXISTING))
     nominal_cases(spec)  # a design model the car body cannot have fails before any file is written
     with folder_lock(out):
+        # Checked before the folder is touched: a comparison refused here (a step, a length,
+        # a speed that aliases the track) neither moves an earlier study aside nor records its spec.
+        preflight([c.case for c in nominal_cases(spec)])
         return _run_compare(settle_study(spec, Path(out), existing), Path(out), workers,
                             dask_scheduler, progress, log)
 
@@ -126,8 +129,10 @@ def run_compare(spec: CompareSpec, out: str | Path, workers: int | None = None,
 def _run_compare(spec: CompareSpec, out: Path, workers: int | None, dask_scheduler: str | None,
                  progress: bool, log):
     start = time.perf_counter()
-    atomic_io.write_text(out / "compare_spec.json", json.dumps(spec.to_dict(), indent=2) + "\n")
     cases, best = compare_cases(spec, out, log)
+    # Recorded once its search is done: a search that fails (a diverging run, exit 3) leaves
+    # no spec behind to refuse the corrected command as "another comparison".
+    atomic_io.write_text(out / "compare_spec.json", json.dumps(spec.to_dict(), indent=2) + "\n")
     # The best passive damper runs the registered mode "passive"; its table rows are labelled
     # passive-best, so that grouping by mode never mixes it with the paper's Passive. A row
     # MODE@MODEL's are labelled so too: never mixed with its law on the study's design model.

@@ -77,6 +77,9 @@ def _paired_text(row, ref: str, name: str) -> str:
 
 def _condition_verdict(r: Ranking) -> str:
     best = r.best_realizable()
+    if best is None:  # every run here failed or is missing: nothing to rank
+        return (f"- **{r.condition.label()}**: no realizable row has a finished run (they failed or are "
+                "missing; the same command runs the missing ones again).")
     laws = [row for row in r.rows if is_law(row.controller)]
     text = (f"- **{r.condition.label()}**: the most comfortable realizable row is "
             f"**{_name(best.controller)}** (car-body Wb RMS {_num(best.wb.mean, '.3f', 1e3)}e-3 m/s²).")
@@ -166,7 +169,7 @@ def compare_markdown(spec: CompareSpec, summary: CompareSummary, best_passive: M
                  if pb is not None else ""), _ranking_table(r)]
     txt += ["\n## Sperling's scale\n",
             "Car-body Wz of the best realizable law per operating point: " + "; ".join(
-                f"{r.condition.label()}: {_wz(r.best_realizable().wz.mean)}"
+                f"{r.condition.label()}: {_wz(_best_wz(r))}"
                 for r in summary.rankings) + ".\n"]
     design = design_table(summary, g.design_model)
     if design:
@@ -212,6 +215,11 @@ def design_table(summary: CompareSummary, study_design_model: str) -> str:
             lines.append(f"| {label(base)} | {model} | " + " | ".join(cells)
                          + f" | {'–' if p is None else f'{p.wins}/{p.losses}'} |")
     return "\n".join(lines) + "\n"
+
+
+def _best_wz(r: Ranking) -> float:
+    best = r.best_realizable()
+    return math.nan if best is None else best.wz.mean
 
 
 def _wz(wz: float) -> str:

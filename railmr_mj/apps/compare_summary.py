@@ -95,8 +95,9 @@ class Ranking:
     condition: Condition
     rows: tuple[RankRow, ...]
 
-    def best_realizable(self) -> RankRow:
-        return next(r for r in self.rows if not is_bound(r.controller))
+    def best_realizable(self) -> RankRow | None:
+        """The best row that is no bound; None when no run finished at this condition."""
+        return next((r for r in self.rows if not is_bound(r.controller)), None)
 
 
 @dataclass(frozen=True)
