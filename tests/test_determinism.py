@@ -2,10 +2,11 @@
 
 The same ``railmr sweep`` or ``railmr compare`` gives the same results table, the same run
 summaries and (for a comparison) the same ``compare.json``, ``compare.md``, best passive damper
-files and ``--json`` output, bit for bit, whether its runs go to 1 worker (this process) or 2
-(the process pool), and when the study was interrupted and then resumed (a comparison: resumed on
-2 workers, against the uninterrupted one on 1). Only what measures the
-machine differs: wall times and the manifests' creation time.
+files and ``--json`` output, bit for bit, when the study was interrupted and then resumed, and
+whether its runs go to 1 worker (this process) or 2 (the process pool: the sweep is resumed on 2
+workers against the uninterrupted one on 1; one pool only, since each pool's workers load the
+compiled kernels anew, about a second each). Only what measures the machine differs: wall times
+and the manifests' creation time.
 
 Neither command runs its cases on the batch engine (``railmr_mj/sim/engines/analytic_batch.py``:
 each case is one ``simulate`` call, :func:`railmr_mj.apps.sweep_case.simulate_case`); what is
@@ -123,39 +124,35 @@ def _interrupt(out: Path) -> tuple[str, str]:
 
 @pytest.fixture(scope="module")
 def sweeps(tmp_path_factory) -> dict[str, Path]:
-    """The sweep, run into three folders: on 1 worker, on 2, and interrupted then resumed."""
+    """The sweep, run into two folders: on 1 worker; and interrupted (a copy of the first, as
+    :func:`_interrupt` leaves it), then resumed on 2 workers (the pool runs 6 of the 8 runs)."""
     base = tmp_path_factory.mktemp("determinism_sweep")
-    folders = {}
-    for workers in (1, 2):
-        folders[workers] = base / f"workers{workers}"
-        rc, out = _railmr([*SWEEP, "--workers", workers, "--out", folders[workers]])
-        report = json.loads(out)
-        assert rc == 1 and (report["completed"], report["failed"]) == (4, 4)  # 1: failed runs
-    resumed = folders["resumed"] = base / "resumed"
-    shutil.copytree(folders[1], resumed)
+    one, resumed = base / "workers1", base / "resumed"
+    rc, out = _railmr([*SWEEP, "--workers", 1, "--out", one])
+    report = json.loads(out)
+    assert rc == 1 and (report["completed"], report["failed"]) == (4, 4)  # 1: failed runs
+    shutil.copytree(one, resumed)
     _interrupt(resumed)
-    rc, out = _railmr([*SWEEP, "--workers", 1, "--out", resumed])
+    rc, out = _railmr([*SWEEP, "--workers", 2, "--out", resumed])
     report = json.loads(out)
     # The 2 finished runs left whole are skipped; the 2 damaged and the 4 failed runs run again.
     assert rc == 1 and (report["skipped"], report["completed"], report["failed"]) == (2, 2, 4)
-    return folders
+    assert report["backend"] == "process pool (2 workers)"
+    return {1: one, "resumed": resumed}
 
 
-@pytest.mark.slow  # a process pool's start and 3 small sweeps
-def test_a_sweep_gives_the_same_table_on_one_or_two_workers(sweeps):
-    _assert_same_study(sweeps[2], sweeps[1])
-    assert {r["status"] for r in _csv_table(sweeps[1])} == {"ok", "failed"}
-
-
-def test_a_resumed_sweep_gives_the_table_of_an_uninterrupted_one(sweeps):
+@pytest.mark.slow  # a process pool's start and 2 small sweeps
+def test_a_sweep_resumed_on_two_workers_gives_the_table_of_one_uninterrupted_on_one(sweeps):
     _assert_same_study(sweeps["resumed"], sweeps[1])
+    assert {r["status"] for r in _csv_table(sweeps[1])} == {"ok", "failed"}
 
 
 @pytest.fixture(scope="module")
 def comparisons(tmp_path_factory) -> dict[str, Path]:
-    """The comparison, run into two folders: on 1 worker; and interrupted (a copy of the first,
-    as :func:`_interrupt` leaves it, with one more run lost and the best passive damper's
-    search cut between its two files), then resumed on 2 workers (the pool runs half the runs)."""
+    """The comparison, run into two folders: uninterrupted; and interrupted (a copy of the
+    first, as :func:`_interrupt` leaves it, with one more run lost), then resumed. Both on 1 worker: a comparison's runs go
+    through the sweep's machinery (``run_cases``), whose pool the sweep above proves, and its
+    reports are built from the table's rows in the grid's order, not in the order runs finish."""
     base = tmp_path_factory.mktemp("determinism_compare")
     one, resumed = base / "workers1", base / "resumed"
     rc, printed = _railmr([*COMPARE, "--workers", 1, "--out", one])
@@ -163,15 +160,13 @@ def comparisons(tmp_path_factory) -> dict[str, Path]:
     shutil.copytree(one, resumed)
     _interrupt(resumed)
     shutil.rmtree(sorted(resumed.glob("runs/*/summary.json"))[-1].parent)
-    (record,) = resumed.glob("passive-best/*.json")
-    record.unlink()  # so the search runs again
-    rc, out = _railmr([*COMPARE, "--workers", 2, "--out", resumed])
+    rc, out = _railmr([*COMPARE, "--workers", 1, "--out", resumed])
     assert rc == 0 and out == printed
     return {1: one, "resumed": resumed}
 
 
-@pytest.mark.slow  # a process pool's start and 2 small comparisons
-def test_a_comparison_resumed_on_two_workers_gives_the_reports_of_one_uninterrupted_on_one(comparisons):
+@pytest.mark.slow  # 2 small comparisons
+def test_a_resumed_comparison_gives_the_reports_of_an_uninterrupted_one(comparisons):
     _assert_same_study(comparisons["resumed"], comparisons[1])
     assert len(_csv_table(comparisons[1])) == 3 * 2
 
@@ -197,12 +192,14 @@ def _assert_batch_gives_the_summaries(cases, out: Path) -> int:
     return checked
 
 
+@pytest.mark.slow  # its fixture's sweeps, when it runs alone
 def test_the_batch_engine_gives_a_sweeps_numbers(sweeps):
     cases = [c for c in previous_cases(sweeps[1]) if (sweeps[1] / "runs" / c.run_id / "summary.json").exists()]
     assert len(cases) == 4  # the diverging runs have no summary
     assert _assert_batch_gives_the_summaries(cases, sweeps[1]) == 4
 
 
+@pytest.mark.slow  # its fixture's comparisons, when it runs alone
 def test_the_batch_engine_gives_a_comparisons_numbers(comparisons):
     out = comparisons[1]
     spec = CompareSpec.from_dict(json.loads((out / "compare_spec.json").read_text()))

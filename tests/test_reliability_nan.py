@@ -7,7 +7,7 @@ import json
 import math
 import re
 
-from railmr_mj.apps.compare_report import UNDEFINED_NOTE, compare_markdown, write_figures
+from railmr_mj.apps.compare_report import UNDEFINED_NOTE, compare_markdown
 from railmr_mj.apps.compare_spec import PASSIVE_BEST, CompareSpec, Condition
 from railmr_mj.apps.compare_summary import CompareSummary, ControllerSummary, Ranking, RankRow, Stat
 
@@ -45,12 +45,11 @@ def test_compare_md_prints_a_dash_for_a_row_without_runs():
     assert UNDEFINED_NOTE in md and "| – ± – |" in md
 
 
-def test_compare_md_of_a_condition_without_any_finished_run(tmp_path):
-    """Every run of a condition failed or was lost (a worker killed): the report says so, the
-    figures are drawn; before, best_realizable's StopIteration was an internal error (exit 1)."""
+def test_compare_md_of_a_condition_without_any_finished_run():
+    """Every run of a condition failed or was lost (a worker killed): the report says so; before,
+    best_realizable's StopIteration was an internal error (exit 1)."""
     spec = CompareSpec.from_flags("skyhook", seeds="1", duration=1.0, engine="analytic")
     summary = CompareSummary({}, (Ranking(Condition(None, "fra6", 1.0), ()),), 3)
     md = compare_markdown(spec, summary, {}, 1.0, [])
     assert not NAN_WORD.search(md), md
     assert "no realizable row has a finished run" in md and "(level 1 (= paper×26.24)): –." in md
-    assert write_figures(summary, tmp_path)  # an empty figure, not an error

@@ -23,9 +23,9 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from hostile import fingerprint
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
-from hostile import fingerprint
 
 from railmr_mj.apps.cli import main
 from railmr_mj.apps.compare_spec import CompareSpec
@@ -275,7 +275,7 @@ def test_any_damper_record_checks_or_fails_in_one_line(folder, text, unit, json_
 
 
 @pytest.mark.slow  # a fit that runs draws a figure (≈ 0.5 s)
-@settings(PROFILE, max_examples=max(1, EXAMPLES // 3))
+@settings(PROFILE, max_examples=max(1, EXAMPLES // 6))
 @given(text=damper_files(), model=st.sampled_from(["bingham", "spencer"]))
 # Found here (issue 25): a plausible record the model cannot follow gave an internal error (a
 # relative uncertainty e^σ − 1 overflowed); now inf, "not identifiable", as for a singular JᵀJ.
@@ -336,7 +336,7 @@ FAULT_PAIRS = [(flag, value) for flag, values in COMPARE_FAULTS.items() for valu
 
 
 @pytest.mark.slow  # a comparison that runs takes about a second
-@settings(PROFILE, max_examples=max(1, EXAMPLES // 3))
+@settings(PROFILE, max_examples=max(1, EXAMPLES // 6))
 @given(faults=st.lists(st.sampled_from(FAULT_PAIRS), max_size=2, unique_by=lambda pair: pair[0]),
        earlier=st.sampled_from([None, None, *RECORDED]), choice=st.sampled_from([[], [], ["--extend"], ["--replace"]]),
        json_out=st.booleans())

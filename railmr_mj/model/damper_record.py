@@ -40,7 +40,7 @@ MAX_RATE = 10.0  # m/s: no hydraulic damper test runs faster; above it x is like
 MAX_FORCE = 1e7  # N: 10 MN; above it F is likely not in newtons
 MAX_COMMAND = 1e3  # V or A: MR dampers are driven at a few volts or amperes; above it, mV or mA
 # s: no damper test runs this long at one go, and the replay's cost grows with the length, not
-# the samples (5e-5 s damper sub-steps): 100 rows 1000 s apart took minutes per replay
+# the samples (5e-5 s damper sub-steps): rows 1000 s apart took minutes per replay
 MAX_DURATION = 600.0
 MAX_SAMPLES = 20_000_000  # a bound on memory (about 1 GB of columns)
 _STEP_TOLERANCE = 0.01  # relative spread of the sample step accepted as constant
