@@ -178,8 +178,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    damper = _damper(args.damper)  # a bad --damper is named before anything of the records
     records = _records(args.data, args.length_unit)
-    damper = _damper(args.damper)
     scores = {r.name: nrmse(damper, [r]) for r in records}
     total = nrmse(damper, records)
     if args.json:
