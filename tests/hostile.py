@@ -43,15 +43,33 @@ class Runner:
                  fsize: int | None = None) -> Proc:
         """Run ``railmr argv`` in ``cwd``, optionally with a ``umask`` and a file-size limit of
         ``fsize`` bytes (a full disk: tests/hostile_server.py)."""
+        req = self._request(argv, cwd, umask, fsize)
+        rc = self._send(req)
+        return self._proc(req, rc)
+
+    def concurrently(self, *argvs: list[str], cwd: Path | None = None) -> list[Proc]:
+        """Run several ``railmr argv`` at the same time, each in its own forked process (forked
+        together, waited for together): what processes racing for one folder see."""
+        reqs = [self._request(argv, cwd, None, None) for argv in argvs]
+        return [self._proc(req, rc) for req, rc in zip(reqs, self._send({"batch": reqs}))]
+
+    def _request(self, argv, cwd, umask, fsize) -> dict:
         self.n += 1
         out, err = self.scratch / f"{self.n}.out", self.scratch / f"{self.n}.err"
-        req = {"argv": [str(a) for a in argv], "cwd": str(cwd or self.scratch),
-               "stdout": str(out), "stderr": str(err), "umask": umask, "fsize": fsize}
+        return {"argv": [str(a) for a in argv], "cwd": str(cwd or self.scratch),
+                "stdout": str(out), "stderr": str(err), "umask": umask, "fsize": fsize}
+
+    def _send(self, req: dict):
         self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         assert line, "the hostile server died"
-        return Proc(json.loads(line)["rc"], out.read_text(errors="replace"), err.read_text(errors="replace"))
+        return json.loads(line)["rc"]
+
+    @staticmethod
+    def _proc(req: dict, rc: int) -> Proc:
+        return Proc(rc, Path(req["stdout"]).read_text(errors="replace"),
+                    Path(req["stderr"]).read_text(errors="replace"))
 
     def close(self) -> None:
         self.proc.stdin.close()

@@ -7,6 +7,8 @@ runs in a child forked
 from this warm process (the simulation stack imported and compiled once), with its own file
 descriptors 1 and 2 and exit status, as ``python -m railmr_mj.apps.cli`` would have: an
 exception escaping ``main`` prints its traceback and exits 1. The reply is ``{"rc": N}``.
+A request ``{"batch": [REQUEST, ...]}`` forks one child per request at once (they run
+concurrently, each its own process) and replies ``{"rc": [N, ...]}`` when all have ended.
 """
 
 from __future__ import annotations
@@ -62,11 +64,15 @@ def serve() -> None:
     protocol = os.fdopen(saved[0], "w")
     for line in sys.stdin:
         req = json.loads(line)
-        pid = os.fork()
-        if pid == 0:
-            _child(req, main)
-        _, status = os.waitpid(pid, 0)
-        protocol.write(json.dumps({"rc": os.waitstatus_to_exitcode(status)}) + "\n")
+        batch = req.get("batch", [req])
+        pids = []
+        for one in batch:  # all forked before any is waited for: they run at the same time
+            pid = os.fork()
+            if pid == 0:
+                _child(one, main)
+            pids.append(pid)
+        rcs = [os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) for pid in pids]
+        protocol.write(json.dumps({"rc": rcs if "batch" in req else rcs[0]}) + "\n")
         protocol.flush()
 
 

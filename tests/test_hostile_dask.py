@@ -1,6 +1,6 @@
 """Faults on the distributed engine (issue 14): a real scheduler and two worker processes on
 127.0.0.1; one worker is killed mid-sweep; the sweep completes on the survivor with no run
-lost or duplicated in the table."""
+lost or duplicated in the table; the scheduler killed mid-sweep is one line."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def _free_port() -> int:
 
 def _spawn(*args: str, log: Path) -> subprocess.Popen:
     return subprocess.Popen([DASK, *args], stdout=subprocess.DEVNULL, stderr=open(log, "w"), env=env(),
-                            cwd=ROOT, start_new_session=True)  # its own group: kill nanny and worker
+                            cwd=ROOT, start_new_session=True)  # its own group: killed as one
 
 
 def _stop(p: subprocess.Popen) -> None:
@@ -43,27 +43,56 @@ def _stop(p: subprocess.Popen) -> None:
     p.wait(timeout=30)
 
 
-@pytest.fixture
-def cluster(tmp_path):
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    procs = [_spawn("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
-                    log=tmp_path / "scheduler.log")]
-    time.sleep(1.0)
-    for i in range(2):
-        procs.append(_spawn("worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                            "--name", f"w{i}", log=tmp_path / f"worker{i}.log"))
-    from distributed import Client
+class _Cluster:
+    """A scheduler and worker processes on 127.0.0.1, shared by this module's tests: each
+    process is a fresh interpreter, and a worker also imports railmr (and loads its kernels) on
+    its first run, seconds each. A test asks for the parts it needs (:meth:`ensure`); a part an
+    earlier test killed is started again, so the tests pass in any order. Each worker is its
+    own process (``--no-nanny``: a nanny is a second interpreter per worker that the tests
+    would kill with it anyway)."""
 
-    with Client(address, timeout=60) as client:
-        client.wait_for_workers(2, timeout=60)
-    yield address, procs
-    for p in procs:
-        _stop(p)
+    def __init__(self, logs: Path) -> None:
+        self.logs = logs
+        self.scheduler: subprocess.Popen | None = None
+        self.address = ""
+        self.workers: list[subprocess.Popen] = []
+        self.n = 0
+
+    def ensure(self, workers: int) -> tuple[str, list[subprocess.Popen]]:
+        """The scheduler's address and [scheduler, workers…], at least ``workers`` alive."""
+        if self.scheduler is None or self.scheduler.poll() is not None:
+            self.close()  # workers of a scheduler that is gone would only try to reconnect
+            port = _free_port()
+            self.address = f"tcp://127.0.0.1:{port}"
+            self.scheduler = _spawn("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                                    log=self.logs / f"scheduler-{port}.log")
+        self.workers = [w for w in self.workers if w.poll() is None]
+        while len(self.workers) < workers:  # a worker retries until the scheduler is up
+            self.n += 1
+            self.workers.append(_spawn("worker", self.address, "--nworkers", "1", "--nthreads", "1",
+                                       "--no-nanny", "--no-dashboard", "--name", f"w{self.n}",
+                                       log=self.logs / f"worker{self.n}.log"))
+        from distributed import Client
+
+        with Client(self.address, timeout=60) as client:
+            client.wait_for_workers(len(self.workers), timeout=60)
+        return self.address, [self.scheduler, *self.workers]
+
+    def close(self) -> None:
+        for p in [self.scheduler, *self.workers] if self.scheduler is not None else self.workers:
+            _stop(p)
+        self.scheduler, self.workers = None, []
 
 
-def test_a_killed_worker_loses_no_run(cluster, tmp_path):
-    address, procs = cluster
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    cluster = _Cluster(tmp_path_factory.mktemp("dask_logs"))
+    yield cluster
+    cluster.close()
+
+
+def test_a_killed_worker_loses_no_run(dask_cluster, tmp_path):
+    address, procs = dask_cluster.ensure(workers=2)
     out = tmp_path / "out"
     args = [sys.executable, "-m", "railmr_mj.apps.cli", "sweep", "--duration", "2", "--engine", "mujoco",
             "--seeds", "1-8", "--no-progress", "--json", "--out", str(out), "--dask", address]
@@ -72,7 +101,7 @@ def test_a_killed_worker_loses_no_run(cluster, tmp_path):
     while not any(out.glob("runs/*/summary.json")):
         assert time.monotonic() < end and sweep.poll() is None, sweep.stderr.read() if sweep.poll() else "timeout"
         time.sleep(0.1)
-    _stop(procs[1])  # one worker (and its nanny) killed mid-sweep
+    _stop(procs[1])  # one worker killed mid-sweep
     stdout, stderr = sweep.communicate(timeout=300)
     if sweep.returncode != 0:  # the run the killed worker held may be reported lost: resumable
         assert sweep.returncode == 1 and "lost" in stderr, stderr
@@ -86,8 +115,8 @@ def test_a_killed_worker_loses_no_run(cluster, tmp_path):
     assert len(list(out.glob("runs/*/summary.json"))) == 8
 
 
-def test_the_scheduler_going_away_is_one_line(cluster, tmp_path):
-    address, procs = cluster
+def test_the_scheduler_going_away_is_one_line(dask_cluster, tmp_path):
+    address, procs = dask_cluster.ensure(workers=1)
     out = tmp_path / "out"
     args = [sys.executable, "-m", "railmr_mj.apps.cli", "sweep", "--duration", "2", "--engine", "mujoco",
             "--seeds", "1-12", "--no-progress", "--out", str(out), "--dask", address]
@@ -116,10 +145,24 @@ class _Client:
         return self._statuses.pop(0) if len(self._statuses) > 1 else self._statuses[0]
 
 
+class _Clock:
+    """``time`` for :mod:`railmr_mj.apps.sweep_dask`: ``sleep`` moves ``monotonic`` on at once
+    (the waits are the logic under test, not their seconds)."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += seconds
+
+
 def test_a_closed_connection_is_the_scheduler_only_if_the_client_does_not_get_it_back(monkeypatch):
     """The race of the scheduler test above: a result fails with a closed connection while the
     client is still reconnecting. Only a client running again has its scheduler."""
-    monkeypatch.setattr(sweep_dask, "RECONNECT_WAIT", 0.5)
+    monkeypatch.setattr(sweep_dask, "time", _Clock())
     closed = ConnectionResetError("Connection reset by peer")
     assert not sweep_dask.scheduler_lost(_Client("running"), closed)  # a worker's connection
     assert not sweep_dask.scheduler_lost(_Client("connecting", "connecting", "running"), closed)

@@ -27,15 +27,10 @@ CLI = [sys.executable, "-m", "railmr_mj.apps.cli"]
 SHORT = dict(duration=0.3, settle=0.0, engine="analytic")
 
 
-def railmr(*args, cwd=None, timeout=120) -> Proc:
-    """``railmr args`` in a fresh interpreter: for what a forked child cannot show (signals, pools,
-    start-up); the rest of this file uses the warm server's children (``warm_railmr``)."""
-    p = subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, env=env(),
-                       cwd=cwd or ROOT, timeout=timeout)
-    return Proc(p.returncode, p.stdout, p.stderr)
-
-
 def start(*args, cwd=None) -> subprocess.Popen:
+    """``railmr args`` started in a fresh interpreter: for what a forked child cannot show
+    (signals, pools, start-up); the rest of this file uses the warm server's children
+    (``warm_railmr``)."""
     return subprocess.Popen([*CLI, *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env(), cwd=cwd or ROOT)
 
@@ -88,9 +83,13 @@ def test_a_folder_in_use_is_refused(warm_railmr, tmp_path):
     assert warm_railmr("run", "--duration", "0.2", "--out", tmp_path).rc == 0  # the lock went with its holder
 
 
-def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
-    procs = [start("run", "--duration", "1", "--seed", str(s), "--out", tmp_path, "--json") for s in (1, 2, 3)]
-    results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
+def test_concurrent_runs_into_one_folder_never_mix(warm_railmr, tmp_path):
+    # Three processes forked at one instant from the warm server: each simulates in a fraction
+    # of a second, so their writes meet (fresh interpreters, staggered by seconds of imports,
+    # rarely overlapped at all).
+    procs = warm_railmr.concurrently(*(["run", "--duration", "1", "--seed", str(s), "--out", tmp_path, "--json"]
+                                       for s in (1, 2, 3)))
+    results = [(p.rc, p.err) for p in procs]
     assert all(rc in (0, 2) for rc, _ in results), results
     assert all("being written" in err for rc, err in results if rc == 2)
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -138,15 +137,17 @@ def test_full_disk_sweep_keeps_finished_runs(warm_railmr, tmp_path):
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_signal_during_run_is_one_line(tmp_path, sig, code):
-    p = start("run", "--duration", "60", "--engine", "mujoco", "--out", tmp_path)
-    # Into the simulation: the output folder's lock is taken after start-up (on a loaded machine
-    # the imports alone can outlast a fixed sleep, and a signal then meets Python's defaults).
-    _wait_for(lambda: (tmp_path / ".railmr.lock").exists(), 120, "the run to start")
-    time.sleep(1.0)
+    p = start("run", "--duration", "20", "--engine", "mujoco", "--out", tmp_path)
+    # The output folder's lock is taken when the simulation has ended and the results are
+    # written (cli._write_run): the signal lands while the series is compressed and written
+    # (about 1 s of a 20 s run's; an event, not a fixed sleep, which on a loaded machine the
+    # imports alone can outlast, so that the signal met Python's defaults).
+    _wait_for(lambda: (tmp_path / ".railmr.lock").exists(), 120, "the run to write its results")
     p.send_signal(sig)
     assert p.wait(timeout=60) == code
     assert_one_line(Proc(p.returncode, p.stdout.read(), p.stderr.read()), code, "interrupted")
     assert not (tmp_path / "summary.json").exists() and not (tmp_path / "timeseries.npz").exists()
+    _no_temp_files(tmp_path)
 
 
 def _descendants(pid: int) -> list[psutil.Process]:
@@ -156,8 +157,8 @@ def _descendants(pid: int) -> list[psutil.Process]:
         return []
 
 
-def _sweep_args(out: Path) -> list[str]:
-    return ["sweep", "--duration", "3", "--engine", "mujoco", "--workers", "2", "--seeds", "1-6",
+def _sweep_args(out: Path, workers: int = 2) -> list[str]:
+    return ["sweep", "--duration", "3", "--engine", "mujoco", "--workers", str(workers), "--seeds", "1-6",
             "--no-progress", "--out", str(out), "--json"]
 
 
@@ -166,7 +167,7 @@ def _alive(procs: list[psutil.Process]) -> list[psutil.Process]:
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
-def test_signal_to_sweep_stops_the_pool_and_keeps_finished_runs(tmp_path, sig, code):
+def test_signal_to_sweep_stops_the_pool_and_keeps_finished_runs(warm_railmr, tmp_path, sig, code):
     p = start(*_sweep_args(tmp_path))
     _wait_for(lambda: any(tmp_path.glob("runs/*/summary.json")), 120, "a finished run")
     family = _descendants(p.pid)
@@ -177,7 +178,9 @@ def test_signal_to_sweep_stops_the_pool_and_keeps_finished_runs(tmp_path, sig, c
     _wait_for(lambda: not _alive(family), 10, "the pool's processes to end")
     kept = {q.parent.name for q in tmp_path.glob("runs/*/summary.json")}
     assert f"{len(kept)} finished runs are kept" in line
-    again = railmr(*_sweep_args(tmp_path))
+    # The resume is the same sweep (the number of workers is not part of it): in-process in a
+    # warm fork, for it shows what the signal left, not how a pool starts (that is above).
+    again = warm_railmr(*_sweep_args(tmp_path, workers=1))
     report = json.loads(again.out)
     assert again.rc == 0 and report["skipped"] == len(kept) and report["completed"] == 6 - len(kept)
     rows = (tmp_path / "results.csv").read_text().splitlines()[1:]
