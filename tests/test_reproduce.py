@@ -355,16 +355,19 @@ def test_wheelset_readings_calibrate_and_scale_by_dp_over_a():
     assert wr["rigid"]["rms"]["roll"] / wr["paper"]["rms"]["roll"] == pytest.approx(ratio, rel=1e-6)
 
 
+# In this process (workers=1; the numbers do not depend on it, tests/test_run_pool.py): a tiny
+# reproduction's few runs cost less here, with the kernels loaded, than two fresh pool workers
+# loading them.
 @pytest.fixture(scope="module")
 def tiny_paper(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce_paper")
-    return out, reproduce(out, engine="analytic", settings=TINY, progress=False)
+    return out, reproduce(out, engine="analytic", settings=TINY, progress=False, workers=1)
 
 
 @pytest.fixture(scope="module")
 def tiny_railway(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce_railway")
-    return out, reproduce(out, engine="analytic", settings=TINY, progress=False, damper="railway")
+    return out, reproduce(out, engine="analytic", settings=TINY, progress=False, damper="railway", workers=1)
 
 
 @pytest.mark.slow
