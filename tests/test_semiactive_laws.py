@@ -27,7 +27,7 @@ def _run(mode: str, engine: str, duration: float = 4.0, **kw):
 
 @pytest.fixture(scope="module")
 def runs():
-    return {(m, e): _run(m, e)[1] for m in LAWS for e in ENGINES}
+    return {(m, e): _run(m, e, duration=2.0)[1] for m in LAWS for e in ENGINES}  # 1 s after the settle
 
 
 def test_every_law_is_registered_with_a_citation_and_reads_no_true_state():

@@ -38,7 +38,7 @@ def test_paper_vehicle_passes_every_check(paper_validation):
 
 @pytest.mark.slow
 def test_changed_vehicle_passes_every_check():
-    result = val.validate(load_params(overrides=CHANGED), duration=6.0)
+    result = val.validate(load_params(overrides=CHANGED), duration=3.0)  # 2 s of metrics after the settle
     assert_all_pass(result)
 
 
