@@ -124,8 +124,13 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
-def test_no_import_cycles():
-    graph = _graph()
+@pytest.fixture(scope="module")
+def graph() -> dict[str, set[str]]:
+    """The packages' import graph, parsed once for the tests below that read it."""
+    return _graph()
+
+
+def test_no_import_cycles(graph):
     assert len(graph) > 30
     assert _cycles(graph) == []
 
@@ -134,8 +139,8 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
-def test_nothing_imports_the_cli():
-    importers = [m for m, deps in _graph().items() if "railmr_mj.apps.cli" in deps]
+def test_nothing_imports_the_cli(graph):
+    importers = [m for m, deps in graph.items() if "railmr_mj.apps.cli" in deps]
     assert importers == ["railmr_mj.apps.launch"]  # the entry point
 
 
@@ -143,8 +148,7 @@ def _upward(graph: dict[str, set[str]]) -> list[str]:
     return sorted(f"{m} -> {d}" for m, deps in graph.items() for d in deps if layer(d) > layer(m))
 
 
-def test_imports_flow_one_way_through_the_layers():
-    graph = _graph()
+def test_imports_flow_one_way_through_the_layers(graph):
     assert {layer(m) for m in graph} == set(range(len(LAYERS)))  # every layer has modules
     assert _upward(graph) == []
 
@@ -164,11 +168,10 @@ def test_the_layer_rule_sees_an_import_inside_a_function(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_run_needs_no_reproduction_and_a_result_no_analysis():
+def test_a_run_needs_no_reproduction_and_a_result_no_analysis(graph):
     """The seams the layers exist for (issue 21): ``railmr run``'s paper level comes from the
     parameter data, ``Result.rms`` reads the registry below sim/, the manifest is a base
     module."""
-    graph = _graph()
 
     def reach(start: str) -> set[str]:
         seen, todo = set(), [start]
