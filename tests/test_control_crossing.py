@@ -3,6 +3,7 @@ rebuilt as the NamedTuples inside numba give the NamedTuple call's numbers bit f
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -50,12 +51,19 @@ def _identical(a, b) -> None:
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y), strict=True)
 
 
-def _roundtrip(value, shape):
-    """``as_named(value, shape)`` compiled with ``shape`` a constant, as the entries do."""
+@functools.cache
+def _rebuilder(shape):
+    """A compiled ``as_named(value, shape)``, ``shape`` a constant, as the entries do; one per
+    shape (the nine laws have two), not one compilation per call."""
     @njit
     def rebuild(value):
         return as_named(value, shape)
-    return rebuild(value)
+    return rebuild
+
+
+def _roundtrip(value, shape):
+    """``as_named(value, shape)`` compiled with ``shape`` a constant, as the entries do."""
+    return _rebuilder(shape)(value)
 
 
 @pytest.mark.parametrize("mode", LAWS)
