@@ -108,6 +108,7 @@ def test_replacing_a_kernel_backed_method_on_an_instance_is_a_type_error():
         make_controller("lyapunov", P).step = lambda t, a, f: np.zeros(4)
 
 
+@pytest.mark.slow
 def test_a_law_with_other_terms_is_compiled_with_them():
     """What a subclass may change, its force (``terms``), is what its kernel runs."""
     class Half(Skyhook):
@@ -198,6 +199,7 @@ def _oracle_scenario(cls, engine: str, compiled: bool) -> Scenario:
                     controller=TrueStateLQG(cls(sc.params, dt=sc.dt)), dt=sc.dt, compiled_control=compiled)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["analytic", "mujoco"])
 @pytest.mark.parametrize("cls", [LQGController, ComfortLQGController])  # ZOH and FOH holds
 def test_true_state_bound_compiled_equals_python(engine, cls):

@@ -183,6 +183,7 @@ def test_the_rule_sees_the_kernels():
     assert isinstance(step, CPUDispatcher) and "KERNEL_NONE" in step.py_func.__code__.co_names
 
 
+@pytest.mark.slow
 def test_the_dask_task_configures_before_it_imports_kernels(tmp_path):
     """A remote Dask worker unpickles ``dask_task.execute_case`` without railmr's entry points:
     importing it defines no kernel, and calling it points the cache at railmr's folder first."""

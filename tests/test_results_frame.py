@@ -126,6 +126,7 @@ def test_the_api_sweep_returns_the_command_line_table(swept, tmp_path):
     pd.testing.assert_frame_equal(df[same], want[same], check_exact=True)
 
 
+@pytest.mark.slow
 def test_compare_labels_the_best_passive_damper_passive_best(compared):
     out, df = compared
     assert sorted(df["mode"].unique()) == ["passive", "passive-best", "passive-on", "skyhook"]
@@ -147,6 +148,7 @@ def test_compare_labels_the_best_passive_damper_passive_best(compared):
     assert "| Passive, best viscous csz |" in md and "| Passive |" in md
 
 
+@pytest.mark.slow
 def test_an_old_compare_folder_is_relabelled_on_load(compared, tmp_path):
     out, df = compared
     old = tmp_path / "old"
@@ -158,6 +160,7 @@ def test_an_old_compare_folder_is_relabelled_on_load(compared, tmp_path):
     pd.testing.assert_frame_equal(rm.load_results(old), df, check_exact=True)
 
 
+@pytest.mark.slow
 def test_compare_exports_through_the_command_line(compared, capsys):
     out, df = compared
     args = ["compare", "--controllers", "passive,skyhook", "--seeds", "1,2", "--duration", "2",
