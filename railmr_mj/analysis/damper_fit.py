@@ -15,10 +15,15 @@ and θ minimises Σ (F_model − F_measured)² over all samples of all training 
   offset does; it is solved in closed form for every θ (the mean residual), so the fitted x0
   carries the rig's offset. A displacement offset changes nothing in this model (y starts at x).
 
-The library's models (Bingham, kwok-tanh, Bouc–Wen; docs/model.md §3.13) are identified the
-same way (:func:`fit_damper`, :data:`FIT_MODELS`: one entry per model with its log-space and
-linear parameters, voltage slopes, held keys and offset key), each replayed by its own kernels
-(:func:`railmr_mj.model.damper_replay.replay_model_record`).
+The library's models (Bingham, kwok-tanh, Bouc–Wen, and Spencer's with quadratic or cubic laws;
+docs/model.md §3.13) are identified the same way (:func:`fit_damper`, :data:`FIT_MODELS`: one
+entry per model with its log-space and linear parameters, drive slopes, held keys and offset
+key), each replayed by its own kernels (:func:`railmr_mj.model.damper_replay.replay_model_record`,
+the Spencer kernels for the polynomial laws). Records in amperes (column ``i``) give a
+current-driven damper of these models (``drive = "current"``): its coefficients per A, replayed
+with the recorded current as the drive's target, and ``i_max`` — the current of the linear
+driver i = v·i_max/Vmax at the controllers' full command Vmax — the largest recorded current.
+A polynomial law's u² terms are held below three command levels, its u³ terms below four.
 
 Global stage, then local: a multi-start of bounded trust-region least squares
 (:func:`scipy.optimize.least_squares`) on the records decimated to about
@@ -43,8 +48,9 @@ from railmr_mj.model.damper_record import DamperRecord
 from railmr_mj.model.damper_replay import replay_model_record, replay_record
 from railmr_mj.model.dampers import bingham, bouc_wen, kwok_tanh
 from railmr_mj.model.dampers.drive import pack
-from railmr_mj.model.dampers.registry import MODELS, SPENCER
-from railmr_mj.model.mr_damper import pack_params
+from railmr_mj.model.dampers.registry import MODELS, SPENCER, SPENCER_LAWS, law_problem, model_keys
+from railmr_mj.model.dampers.spencer_laws import pack_laws
+from railmr_mj.model.mr_damper import POLY_ORDER, pack_params
 from railmr_mj.model.params import DamperModelParams, MRDamperParams
 
 __all__ = ["DamperFit", "FitError", "FITTED", "fit_spencer", "simulate_record", "nrmse", "STARTS",
@@ -108,13 +114,19 @@ class DamperFit:
 
 
 def simulate_record(params: Damper, record: DamperRecord, substep: float = _MAX_SUBSTEP) -> np.ndarray:
-    """The force (N, (T,)) of damper ``params`` (a Spencer damper or a voltage-driven one of the
-    library) along ``record``'s displacement and command, with damper sub-steps of at most
-    ``substep`` s (raised where stability needs it)."""
+    """The force (N, (T,)) of damper ``params`` (a Spencer damper or one of the library, driven
+    in the record's unit: V, or A for a current-driven one) along ``record``'s displacement and
+    command, with damper sub-steps of at most ``substep`` s (raised where stability needs it)."""
     nsub = max(1, math.ceil(record.dt / substep - 1e-9))
     if isinstance(params, DamperModelParams):
-        return replay_model_record(_KINDS[params.model], _pack_model(params), record.x, record.xdot,
+        pk = _pack_model(params, record.command_kind)
+        if params.model in SPENCER_LAWS:
+            return replay_record(pk, record.x, record.xdot, record.command, record.dt, nsub)
+        return replay_model_record(_KINDS[params.model], pk, record.x, record.xdot,
                                    record.command, record.dt, nsub)
+    if record.command_kind != "voltage":
+        raise FitError(f"{record.name}: the Spencer damper of [mr_damper] is voltage-driven; a "
+                       "record in amperes (column i) needs a current-driven damper model")
     return replay_record(pack_params(params), record.x, record.xdot, record.command, record.dt, nsub)
 
 
@@ -164,7 +176,8 @@ def _check_records(records: Sequence[DamperRecord]) -> None:
     kinds = {r.command_kind for r in records}
     if kinds != {"voltage"}:
         raise FitError("the Spencer model is voltage-driven: a record in amperes (column i) needs a "
-                       "current-driven damper model")
+                       "current-driven damper model (--model spencer-quadratic, spencer-cubic, bingham, "
+                       "kwok-tanh or bouc-wen)")
 
 
 def _held(records: Sequence[DamperRecord]) -> list[str]:
@@ -253,12 +266,18 @@ def _uncertainty(sol, free: list[str], samples: int) -> dict[str, float]:
 # --- the library's models (docs/model.md §3.13) ---------------------------------------------
 
 _KINDS = {"bingham": bingham.KIND, "kwok-tanh": kwok_tanh.KIND, "bouc-wen": bouc_wen.KIND}
+_DRIVE_OF = {"voltage": "voltage", "current": "current"}  # a record's command kind → the drive
 
 
-def _pack_model(p: DamperModelParams) -> np.ndarray:
-    if p.drive != "voltage":
-        raise FitError(f"a {p.drive}-driven damper cannot be replayed against a record in volts")
+def _pack_model(p: DamperModelParams, kind: str = "voltage") -> np.ndarray:
+    """The packed vector replaying ``p`` against a record of command ``kind``: the drive's gain is
+    1 in both cases (the record's command, V or A, is the drive's own unit)."""
+    if p.drive != _DRIVE_OF[kind]:
+        unit = "volts (column v)" if kind == "voltage" else "amperes (column i)"
+        raise FitError(f"a {p.drive}-driven damper cannot be replayed against a record in {unit}")
     values = dict(p.values)
+    if p.model in SPENCER_LAWS:
+        return pack_laws(values, 1.0)
     return pack(1.0, values["eta"], tuple(values[k.name] for k in MODELS[p.model].keys))
 
 
@@ -283,6 +302,9 @@ class FitModel:
         residual): ``f0`` (N), or ``x0`` (m) of a stiffness k·(x − x0).
     start : callable
         The start read off the records: {key: value} of every key of the model but ``eta``.
+    scales : callable, optional
+        {key: scale} of linear keys whose start is 0, from the start and the largest drive
+        level u_max (V or A): a polynomial term's natural size (default 1e-3 of the largest start).
     """
 
     name: str
@@ -292,6 +314,7 @@ class FitModel:
     held: dict[str, str]
     offset: str
     start: Callable[[Sequence[DamperRecord]], dict[str, float]]
+    scales: Callable[[dict[str, float], float], dict[str, float]] | None = None
 
 
 def _regression(records: Sequence[DamperRecord]) -> dict[str, float]:
@@ -348,6 +371,22 @@ def _bouc_wen_start(records: Sequence[DamperRecord]) -> dict[str, float]:
             "alpha_b": g["fc_slope"] / z_max, "gamma": beta, "beta": beta, "A": _A_START, "n": 2.0}
 
 
+def _spencer_law_start(records: Sequence[DamperRecord]) -> dict[str, float]:
+    """The Spencer start (:func:`_start_from_data`) with every polynomial term 0: the linear law."""
+    return {**dataclasses.asdict(_start_from_data(records)), **dict.fromkeys(POLY_ORDER, 0.0)}
+
+
+def _law_scales(start: dict[str, float], u_max: float) -> dict[str, float]:
+    """A u^k term's scale: the law's span over the drive range, (a + b·u_max)/u_maxᵏ."""
+    u = max(u_max, 1e-9)
+    out = {}
+    for a, b, c, d in (("c0a", "c0b", "c0c", "c0d"), ("c1a", "c1b", "c1c", "c1d"),
+                       ("alpha_a", "alpha_b", "alpha_c", "alpha_d")):
+        span = start[a] + start[b] * u
+        out[c], out[d] = span / u ** 2, span / u ** 3
+    return out
+
+
 _ETA_HELD = "no command change inside a record: the voltage filter's rate is not seen"
 _SLOPE_HELD = "one command level only: the voltage slopes are not seen"
 
@@ -368,6 +407,11 @@ FIT_MODELS: dict[str, FitModel] = {
         "A": "α, A, β, γ give the same force up to one scale (z scales by it): A is held at 301",
         "n": "n = 2: the exact map (docs/model.md §3.11); another n is a choice of the model, not a fit"},
                          "x0", _bouc_wen_start),
+    **{name: FitModel(name, FITTED, terms, _SLOPES + terms, {
+        "A": "α, A, β, γ give the same force up to one scale: A is held at Spencer et al.'s 301",
+        "n": "n = 2: the closed-form Bouc–Wen map (docs/model.md §3.5)"}, "x0", _spencer_law_start, _law_scales)
+       for name, terms in (("spencer-quadratic", ("c0c", "c1c", "alpha_c")),
+                           ("spencer-cubic", ("c0c", "c1c", "alpha_c", "c0d", "c1d", "alpha_d")))},
 }
 
 
@@ -386,10 +430,13 @@ class _Coordinates:
     """θ ↔ the model's parameters: log for ``log`` keys, value/scale for ``linear`` ones; the
     offset key is 0 in every trial (its force is the mean residual)."""
 
-    def __init__(self, fm: FitModel, start: dict[str, float], free: list[str]) -> None:
+    def __init__(self, fm: FitModel, start: dict[str, float], free: list[str], drive: str = "voltage",
+                 u_max: float = 1.0) -> None:
         self.fm, self.start, self.free = fm, start, free
-        size = max(abs(v) for k, v in start.items() if k not in (fm.offset, "eta"))
-        self.scale = {k: abs(start[k]) or 1e-3 * size for k in fm.linear}
+        self.drive, self.u_max = drive, u_max
+        size = max(abs(v) for k, v in start.items() if k not in (fm.offset, "eta", "i_max"))
+        named = fm.scales(start, u_max) if fm.scales is not None else {}
+        self.scale = {k: abs(start[k]) or named.get(k, 1e-3 * size) for k in fm.linear}
 
     def theta(self, values: dict[str, float]) -> np.ndarray:
         return np.array([math.log(values[k]) if k in self.fm.log else values[k] / self.scale[k]
@@ -402,8 +449,12 @@ class _Coordinates:
         return out
 
     def params(self, values: dict[str, float]) -> DamperModelParams:
-        keys = ("eta",) + tuple(k.name for k in MODELS[self.fm.name].keys)
-        return DamperModelParams(self.fm.name, "voltage", tuple((k, float(values[k])) for k in keys))
+        keys = [k.name for k in model_keys(MODELS[self.fm.name], self.drive)]
+        return DamperModelParams(self.fm.name, self.drive, tuple((k, float(values[k])) for k in keys))
+
+    def infeasible(self, values: dict[str, float]) -> bool:
+        """Whether a polynomial law of ``values`` turns negative over the records' drive range."""
+        return self.fm.name in SPENCER_LAWS and bool(law_problem(values, self.u_max))
 
 
 def fit_library_model(fm: FitModel, records: Sequence[DamperRecord], validate: Sequence[DamperRecord] = (),
@@ -416,13 +467,24 @@ def fit_library_model(fm: FitModel, records: Sequence[DamperRecord], validate: S
     began = time.perf_counter()
     if not records:
         raise FitError("no training record given")
-    if {r.command_kind for r in records} != {"voltage"}:
-        raise FitError(f"a record in amperes (column i): a current-driven {fm.name} fit is not "
-                       "implemented yet; give the command voltage (column v)")
+    kinds = {r.command_kind for r in records + list(validate)}
+    if len(kinds) != 1:
+        raise FitError("the records mix a command voltage (column v) and a current (column i); "
+                       "give every record in one unit")
+    drive = _DRIVE_OF[kinds.pop()]
+    u_max = float(max(np.max(r.command) for r in records))
     start = dict(fm.start(records), eta=100.0)
+    if drive == "current":
+        if not u_max > 0.0:
+            raise FitError("every recorded current is 0 A: the driver's i_max (the current at the "
+                           "full command) is not seen")
+        start["i_max"] = u_max  # the linear driver i = v·i_max/Vmax reaches the largest recorded current
     held = [k for k in _held(records) if k == "eta" or k in fm.slopes]
+    levels = np.unique(np.concatenate([r.levels for r in records])).size
+    held += [k for k in fm.linear if k in POLY_ORDER and k not in held
+             and levels < (3 if k.endswith("c") else 4)]  # u² needs three levels, u³ four
     free = [k for k in (*fm.log, *fm.linear) if k not in held]
-    co = _Coordinates(fm, start, free)
+    co = _Coordinates(fm, start, free, drive, u_max)
     search = [r.decimated(max(1, int(round(1.0 / (r.dt * SEARCH_RATE_HZ))))) for r in records]
     rng = np.random.default_rng(seed)
     best = None
@@ -442,7 +504,8 @@ def fit_library_model(fm: FitModel, records: Sequence[DamperRecord], validate: S
     values = co.values(final.x)
     res0 = np.concatenate([simulate_record(co.params(values), r) - r.force for r in records])
     rest = -float(np.mean(res0))  # the force at rest that takes the mean residual
-    values[fm.offset] = rest if fm.offset == "f0" else -rest / values["k0"]  # F ∋ −k0·x0
+    stiffness = "k1" if fm.name in SPENCER_LAWS else "k0"  # F ∋ −k·x0 (Spencer: k1, Eq. 10)
+    values[fm.offset] = rest if fm.offset == "f0" else -rest / values[stiffness]
     params = co.params(values)
     res = np.concatenate([simulate_record(params, r) - r.force for r in records])
     sd = _uncertainty(final, free, res.size)  # expm1 of the log-space σ; for linear keys see below
@@ -457,7 +520,10 @@ def _local_model(theta0, co: _Coordinates, records, max_nfev, substep):
     scale = math.sqrt(_energy(records))
 
     def residual(theta):
-        p = co.params(co.values(theta))
+        values = co.values(theta)
+        if co.infeasible(values):  # a law negative in range is not a damper: a bad trial
+            return np.full(sum(r.x.size for r in records), 1e3)
+        p = co.params(values)
         res = np.concatenate([simulate_record(p, r, substep) - r.force for r in records])
         res = (res - np.mean(res)) / scale  # the offset at its best: the mean residual
         return np.where(np.isfinite(res), res, 1e3)

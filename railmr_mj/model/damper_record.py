@@ -191,6 +191,12 @@ def _check_plausible(path: Path, r: DamperRecord, length_unit: str) -> None:
         raise DamperDataError(f"{path}: the displacement does not move; nothing to identify")
     if r.command_kind == "voltage" and np.any(r.command < 0):
         raise DamperDataError(f"{path}: a negative command voltage ({float(r.command.min()):.3g} V)")
+    if r.command_kind == "current" and np.any(r.command < 0):
+        # The models' laws are in the coil current's magnitude (the field does not depend on
+        # its sign), and a current driver's output is ≥ 0: a negative one is a sign or unit error.
+        n = int(np.argmax(r.command < 0))
+        raise DamperDataError(f"{path}: a negative coil current ({float(r.command[n]):.3g} A at line "
+                              f"{n + 2}); give its magnitude (column i, A >= 0)")
 
 
 def write_damper_csv(record: DamperRecord, path: str | Path) -> None:

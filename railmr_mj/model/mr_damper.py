@@ -46,6 +46,11 @@ At 12 V any requested count is raised to ≥ 7 sub-steps per millisecond.
 
 Only n = 2 (the paper's value, Spencer et al. 1997) has the closed form; ``pack_params`` rejects
 other exponents.
+
+Polynomial laws (docs/model.md §3.13): a packed vector longer than ``PK_ORDER`` carries the
+quadratic and cubic terms of Eq. 13 (``POLY_ORDER``), c0 = c0a + c0b·u + c0c·u² + c0d·u³ and so
+on (``_law``); the 14-entry vector of ``pack_params`` evaluates the linear law with exactly the
+arithmetic it always had (the branch is not taken), so every existing number is unchanged.
 """
 
 from __future__ import annotations
@@ -59,11 +64,15 @@ from numpy.typing import ArrayLike
 from railmr_mj.model.params import MRDamperParams
 
 __all__ = ["pack_params", "spencer_force", "spencer_advance", "spencer_replay", "SpencerDampers", "PK_ORDER",
-           "rest_force", "substep_count"]
+           "POLY_ORDER", "rest_force", "substep_count"]
 
 # Order of the packed parameter vector used by the kernels (units as in MRDamperParams).
 PK_ORDER = ("c0a", "c0b", "k0", "c1a", "c1b", "k1", "x0", "alpha_a", "alpha_b",
             "gamma", "beta", "A", "n", "eta")
+# The optional polynomial terms of Eq. 13 packed after PK_ORDER (``dampers/spencer_laws.py``):
+# per law its u² and u³ coefficients (N·s/(m·V²), N·s/(m·V³); N/(m·V²), N/(m·V³) for α).
+POLY_ORDER = ("c0c", "c0d", "c1c", "c1d", "alpha_c", "alpha_d")
+_POLY = len(PK_ORDER)  # index of the first polynomial term
 
 
 def pack_params(p: MRDamperParams) -> np.ndarray:
@@ -160,6 +169,25 @@ def _bw_map(z0: float, dr: float, A: float, bw: tuple) -> float:
 
 
 @njit(cache=True, inline="always")
+def _law(pk, i, j, u):
+    """Coefficient pk[i] + pk[i+1]·u of Eq. 13 at drive u (V), plus (c + d·u)·u² from the
+    polynomial terms pk[_POLY + j], pk[_POLY + j + 1] when the vector carries them."""
+    f = pk[i] + pk[i + 1] * u
+    if pk.shape[0] > _POLY:
+        f += _poly(pk, j, u)
+    return f
+
+
+@njit(cache=True, inline="always")
+def _poly(pk, j, u):
+    """The polynomial part (c + d·u)·u² of a law (0.0 for a linear-law vector): added to a sum
+    the linear kernels always formed in their own order, where x + 0.0 is x bit for bit."""
+    if pk.shape[0] > _POLY:
+        return (pk[_POLY + j] + pk[_POLY + j + 1] * u) * (u * u)
+    return 0.0
+
+
+@njit(cache=True, inline="always")
 def _hermite_rate(s: float, dt: float, x0: float, xd0: float, x1: float, xd1: float) -> float:
     """Rate (m/s) of the cubic Hermite deflection at fraction s ∈ [0, 1] of the step."""
     return ((6.0 * s * s - 6.0 * s) / dt * (x0 - x1) + (3.0 * s * s - 4.0 * s + 1.0) * xd0
@@ -171,14 +199,13 @@ def _piece_coefficients(ta, hh, pk, dt, x0, xd0, x1, xd1, v, g, q):
     """W(t, r) = (c1·ẋ − α·z(r) − k0·r)/(c0 + c1) at the middle and the end of the RK4 piece
     from step time ``ta`` over ``hh`` (s), as (c1·ẋ, α, 1/(c0 + c1)) at each. ``g`` = u(ta) − v
     (V) and ``q`` = exp(−η·hh/2) give the exact filtered voltage there without calling exp."""
-    c0a, c0b, c1a, c1b, aa, ab = pk[0], pk[1], pk[3], pk[4], pk[7], pk[8]
     um = v + g * q
     ue = v + g * q * q
     xdm = _hermite_rate((ta + 0.5 * hh) / dt, dt, x0, xd0, x1, xd1)
     xde = _hermite_rate((ta + hh) / dt, dt, x0, xd0, x1, xd1)
-    c1m, c1e = c1a + c1b * um, c1a + c1b * ue
-    return (c1m * xdm, aa + ab * um, 1.0 / (c0a + c0b * um + c1m),
-            c1e * xde, aa + ab * ue, 1.0 / (c0a + c0b * ue + c1e))
+    c1m, c1e = _law(pk, 3, 2, um), _law(pk, 3, 2, ue)
+    return (c1m * xdm, _law(pk, 7, 4, um), 1.0 / (_law(pk, 0, 0, um) + c1m),
+            c1e * xde, _law(pk, 7, 4, ue), 1.0 / (_law(pk, 0, 0, ue) + c1e))
 
 
 @njit(cache=True, inline="always")
@@ -224,13 +251,19 @@ def _split_at_reversal(r, z, ta, h, pk, bw, dt, x0, xd0, x1, xd1, v, g, k1, kn):
 @njit(cache=True)
 def _substeps(pk, u0, v, dt, nsub):
     """Sub-steps of one damper over dt (s): ``nsub`` raised so that h·λ_max ≤ 1. λ(u) is a ratio
-    of affine functions of u, so its maximum over the step is at an end, u0 or v (V)."""
-    c0a, c0b, k0, c1a, c1b = pk[0], pk[1], pk[2], pk[3], pk[4]
-    aa, ab, gam, bet, A = pk[7], pk[8], pk[9], pk[10], pk[11]
+    of affine functions of u, so its maximum over the step is at an end, u0 or v (V); with
+    polynomial laws it is not, and λ is also taken at 15 points between them (u moves
+    monotonically from u0 toward v), with a 10 % margin for what falls between."""
+    k0, gam, bet, A = pk[2], pk[9], pk[10], pk[11]
     slope = A * max(1.0, 2.0 * gam / (bet + gam))  # max dz/dr for |z| ≤ saturation
     lam = 0.0
     for uu in (u0, v):
-        lam = max(lam, ((aa + ab * uu) * slope + k0) / (c0a + c0b * uu + c1a + c1b * uu))
+        lam = max(lam, (_law(pk, 7, 4, uu) * slope + k0)
+                  / (_law(pk, 0, 0, uu) + pk[3] + pk[4] * uu + _poly(pk, 2, uu)))
+    if pk.shape[0] > _POLY:
+        for i in range(1, 16):
+            uu = u0 + (v - u0) * (i / 16.0)
+            lam = max(lam, 1.1 * (_law(pk, 7, 4, uu) * slope + k0) / (_law(pk, 0, 0, uu) + _law(pk, 3, 2, uu)))
     return max(nsub, int(math.ceil(dt * lam)), 1)
 
 
@@ -249,8 +282,10 @@ def _common_substeps(pk, u, v, dt, nsub):
 @njit(cache=True)
 def _start_rate(pk, r, z, xd, u):
     """W = ṙ (m/s) at relative displacement r (m), z (m), deflection rate xd (m/s), voltage u (V)."""
-    c0a, c0b, k0, c1a, c1b, aa, ab = pk[0], pk[1], pk[2], pk[3], pk[4], pk[7], pk[8]
-    return ((c1a + c1b * u) * xd - (aa + ab * u) * z - k0 * r) / (c0a + c0b * u + c1a + c1b * u)
+    k0 = pk[2]
+    c1 = _law(pk, 3, 2, u)
+    return (c1 * xd - _law(pk, 7, 4, u) * z - k0 * r) / (_law(pk, 0, 0, u) + pk[3] + pk[4] * u
+                                                          + _poly(pk, 2, u))
 
 
 @njit(cache=True)
@@ -354,13 +389,12 @@ def spencer_force(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray, x
         Shape (N,): the force the damper resists with (N), positive when it resists a positive
         deflection rate; it includes the preload −k1·x0 (N) at rest.
     """
-    c0a, c0b, k0, c1a, c1b, k1, xp, aa, ab = (pk[0], pk[1], pk[2], pk[3], pk[4], pk[5],
-                                               pk[6], pk[7], pk[8])
+    k0, k1, xp = pk[2], pk[5], pk[6]
     out = np.empty(y.shape[0])
     for j in range(y.shape[0]):
-        c0 = c0a + c0b * u[j]
-        c1 = c1a + c1b * u[j]
-        ydot = ((aa + ab * u[j]) * z[j] + c0 * xdot[j] + k0 * (x[j] - y[j])) / (c0 + c1)
+        c0 = _law(pk, 0, 0, u[j])
+        c1 = _law(pk, 3, 2, u[j])
+        ydot = (_law(pk, 7, 4, u[j]) * z[j] + c0 * xdot[j] + k0 * (x[j] - y[j])) / (c0 + c1)
         out[j] = c1 * ydot + k1 * (x[j] - xp)
     return out
 

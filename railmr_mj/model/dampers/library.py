@@ -17,24 +17,32 @@ from types import ModuleType
 import numpy as np
 from numpy.typing import ArrayLike
 
-from railmr_mj.model.dampers import bingham, bouc_wen, kwok_tanh
+from railmr_mj.model.dampers import bingham, bouc_wen, kwok_tanh, spencer_laws
 from railmr_mj.model.dampers.drive import pack
-from railmr_mj.model.dampers.registry import MODELS
+from railmr_mj.model.dampers.registry import MODELS, SPENCER_LAWS, law_problem
 from railmr_mj.model.mr_damper import SpencerDampers, _as_vector, replay_inputs, substep_count
 from railmr_mj.model.params import DamperModelParams, Params
 
 __all__ = ["KERNELS", "pack_model", "ModelDampers", "make_dampers", "warm"]
 
 # Each registered model's module (its KIND, advance, force, replay).
-KERNELS: dict[str, ModuleType] = {"bingham": bingham, "kwok-tanh": kwok_tanh, "bouc-wen": bouc_wen}
+KERNELS: dict[str, ModuleType] = {"bingham": bingham, "kwok-tanh": kwok_tanh, "bouc-wen": bouc_wen,
+                                   "spencer-quadratic": spencer_laws, "spencer-cubic": spencer_laws}
 
 
 def pack_model(model: DamperModelParams, vmax: float) -> tuple[np.ndarray, float]:
     """(packed vector, rest force N) of ``model`` with the amplifier's full command ``vmax`` (V):
-    g = 1 for a voltage drive, i_max/vmax (A/V) for a current drive (docs/model.md §3.8)."""
+    g = 1 for a voltage drive, i_max/vmax (A/V) for a current drive (docs/model.md §3.8). The
+    Spencer models with polynomial laws pack the Spencer kernels' vector, g folded into their
+    coefficients (``spencer_laws.pack_laws``); ValueError when a law turns negative in range."""
     values = dict(model.values)
     gain = values["i_max"] / vmax if model.drive == "current" else 1.0
     spec = MODELS[model.model]
+    if model.model in SPENCER_LAWS:
+        problem = law_problem(values, gain * vmax)
+        if problem:
+            raise ValueError(f"damper model {model.model!r} {problem}")
+        return spencer_laws.pack_laws(values, gain), float(spec.rest_force(values))
     pk = pack(gain, values["eta"], tuple(values[k.name] for k in spec.keys))
     return pk, float(spec.rest_force(values))
 
@@ -63,6 +71,8 @@ class ModelDampers:
         self.params = model
         self.pk, self._rest = pack_model(model, vmax)
         self.kernels = KERNELS[model.model]
+        # u per command volt in the state: the header's g, or 1 where it is folded in (Spencer laws)
+        self._gain = 1.0 if model.model in SPENCER_LAWS else float(self.pk[0])
         self.n = int(n)
         self.max_substep = float(max_substep)
         self._st = np.zeros((3, self.n))
@@ -85,7 +95,7 @@ class ModelDampers:
         u = _as_vector("u", u, self.n)
         if np.any(u < 0):
             raise ValueError(f"u must be >= 0 V, got {u}")
-        self._st[2] = u * self.pk[0]
+        self._st[2] = u * self._gain
 
     def force(self, x: float | np.ndarray, xdot: float | np.ndarray) -> np.ndarray:
         """Force each damper resists with (N, shape (n,)) at deflection x (m), rate ẋ (m/s)."""
@@ -132,6 +142,9 @@ def warm() -> None:
     for name, module in KERNELS.items():
         values = [1.0] * len(MODELS[name].keys)
         pk = pack(1.0, 190.0, tuple(values))
+        if name in SPENCER_LAWS:  # the Spencer kernels' vector: n = 2, bounded z
+            pk = spencer_laws.pack_laws(dict(zip((k.name for k in MODELS[name].keys), values),
+                                             n=2.0, eta=190.0), 1.0)
         st = np.zeros((3, 1))
         module.replay(st, pk, x, x, np.zeros(1), 1e-3, 1)
         module.force(st, pk, x[0], x[0], np.empty(1))

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Callable, Mapping
 
 __all__ = ["ModelKey", "DamperModel", "MODELS", "SPENCER", "DRIVES", "register_model",
-           "drive_keys", "model_keys"]
+           "drive_keys", "model_keys", "SPENCER_LAWS", "law_problem"]
 
 SPENCER = "spencer"  # the model of a set without [damper_model]: its [mr_damper] (Eqs. 10–14)
 DRIVES = ("voltage", "current")
@@ -144,3 +144,67 @@ register_model(DamperModel(
      ModelKey("A", "positive", "dimensionless", "Bouc–Wen parameter A"),
      ModelKey("n", "positive", "dimensionless", "Bouc–Wen exponent n (>= 1; n = 2 exact map)")),
     rest_force=lambda p: -p["k0"] * p["x0"], check=_bouc_wen_check))
+
+
+# --- Spencer's model with polynomial laws in the drive (``spencer_laws.py``, §3.13) ---------
+
+_SPENCER_KEYS = (
+    ModelKey("c0a", "positive", "N·s/m", "viscous damping c0 at zero drive (Eq. 13)"),
+    ModelKey("c0b", "nonneg", "N·s/(m·V)", "drive slope of c0"),
+    ModelKey("k0", "nonneg", "N/m", "accumulator stiffness k0"),
+    ModelKey("c1a", "positive", "N·s/m", "pre-yield damping c1 at zero drive"),
+    ModelKey("c1b", "nonneg", "N·s/(m·V)", "drive slope of c1"),
+    ModelKey("k1", "nonneg", "N/m", "stiffness k1"),
+    ModelKey("x0", "signed", "m", "initial displacement x0 of k1"),
+    ModelKey("alpha_a", "nonneg", "N/m", "Bouc–Wen gain α at zero drive"),
+    ModelKey("alpha_b", "nonneg", "N/(m·V)", "drive slope of α"),
+    ModelKey("gamma", "signed", "m⁻²", "Bouc–Wen shape parameter γ"),
+    ModelKey("beta", "signed", "m⁻²", "Bouc–Wen shape parameter β"),
+    ModelKey("A", "positive", "dimensionless", "Bouc–Wen parameter A"),
+    ModelKey("n", "positive", "dimensionless", "Bouc–Wen exponent n (must be 2: the closed-form map)"))
+_QUADRATIC_KEYS = (
+    ModelKey("c0c", "signed", "N·s/(m·V²)", "u² coefficient of c0"),
+    ModelKey("c1c", "signed", "N·s/(m·V²)", "u² coefficient of c1"),
+    ModelKey("alpha_c", "signed", "N/(m·V²)", "u² coefficient of α"))
+_CUBIC_KEYS = (
+    ModelKey("c0d", "signed", "N·s/(m·V³)", "u³ coefficient of c0"),
+    ModelKey("c1d", "signed", "N·s/(m·V³)", "u³ coefficient of c1"),
+    ModelKey("alpha_d", "signed", "N/(m·V³)", "u³ coefficient of α"))
+SPENCER_LAWS = ("spencer-quadratic", "spencer-cubic")  # packed for the Spencer kernels
+
+
+def law_problem(p: Mapping[str, float], u_max: float) -> str:
+    """"" when c0(u) > 0, c1(u) > 0 and α(u) ≥ 0 at every drive u in [0, u_max] (V or A; 201
+    points), else the reason (one line): a polynomial law may turn over inside the range."""
+    for a, b, c, d in (("c0a", "c0b", "c0c", "c0d"), ("c1a", "c1b", "c1c", "c1d"),
+                       ("alpha_a", "alpha_b", "alpha_c", "alpha_d")):
+        for i in range(201):
+            u = u_max * i / 200.0
+            f = p[a] + p[b] * u + (p.get(c, 0.0) + p.get(d, 0.0) * u) * u * u
+            if f < 0.0 or (f == 0.0 and a != "alpha_a"):
+                return (f"has {a[:-2] if a.endswith('_a') else a[:-1]}(u) = {f:.4g} at u = {u:.4g} "
+                        f"(drive range 0 … {u_max:g}): its law must stay positive")
+    return ""
+
+
+def _spencer_law_check(p: Mapping[str, float]) -> str:
+    if p["n"] != 2.0:
+        return f"n must be 2 (the closed-form Bouc–Wen map of the Spencer kernels), got {p['n']!r}"
+    if p["gamma"] < 0.0 or p["beta"] + p["gamma"] <= 0.0:
+        return ("needs gamma >= 0 and beta + gamma > 0 for a bounded z, "
+                f"got gamma={p['gamma']!r}, beta={p['beta']!r}")
+    return law_problem(p, p["i_max"]) if "i_max" in p else ""  # a voltage range is checked at packing
+
+
+register_model(DamperModel(
+    "spencer-quadratic", "Spencer modified Bouc–Wen, c0, c1, α quadratic in the drive",
+    "Spencer, Dyke, Sain & Carlson (1997), J. Eng. Mech. 123(3), 230–238, Eqs. 10–14 with "
+    "Eq. 13 quadratic in the drive",
+    _SPENCER_KEYS + _QUADRATIC_KEYS, rest_force=lambda p: -p["k1"] * p["x0"], check=_spencer_law_check))
+
+register_model(DamperModel(
+    "spencer-cubic", "Spencer modified Bouc–Wen, c0, c1, α cubic in the drive",
+    "Spencer, Dyke, Sain & Carlson (1997), J. Eng. Mech. 123(3), 230–238, Eqs. 10–14 with "
+    "Eq. 13 cubic in the drive",
+    _SPENCER_KEYS + _QUADRATIC_KEYS + _CUBIC_KEYS, rest_force=lambda p: -p["k1"] * p["x0"],
+    check=_spencer_law_check))
