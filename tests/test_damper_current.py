@@ -41,12 +41,13 @@ def _spencer_law(model: str, drive: str, per_amp: bool, **poly: float) -> Damper
     return DamperModelParams(model, drive, tuple(values.items()))
 
 
-def _rig(levels: tuple[float, ...], kind: str, duration: float = 1.5, seed: int = 1, **motion) -> DamperRecord:
+def _rig(levels: tuple[float, ...], kind: str, duration: float = 1.5, seed: int = 1, hold: float = 0.5,
+         **motion) -> DamperRecord:
     """The two-tone rig of ``damper_synthetic`` at 1 kHz, the command switched between
-    ``levels`` (V or A) every 0.5 s; force 0 (filled in by :func:`_measured`)."""
+    ``levels`` (V or A) every ``hold`` s; force 0 (filled in by :func:`_measured`)."""
     rig = synthetic_record(PAPER.mr_damper, duration=duration, rate_hz=1000.0, noise=0.0, seed=seed, **motion)
     t = np.arange(rig.x.size) * rig.dt
-    command = np.asarray(levels, dtype=float)[(t // 0.5).astype(int) % len(levels)]
+    command = np.asarray(levels, dtype=float)[(t // hold).astype(int) % len(levels)]
     return dataclasses.replace(rig, command=command, command_kind=kind, force=np.zeros_like(rig.x))
 
 
@@ -217,21 +218,22 @@ def test_the_fitted_damper_file_commands_the_current_through_the_linear_driver(b
 
 @pytest.mark.slow
 def test_a_current_record_identifies_a_quadratic_spencer_damper():
-    """1.5 s at 1 kHz, 0, 1, 2 A, 1 % noise, α(i) bent down (α_c < 0) and c0(i) up: the NRMSE at
-    the noise floor, and the identifiable quantities — c0(i) and the yield force α(i)·z_max at
-    each level — within the tolerances below (about twice the errors measured 2026-12-21)."""
-    truth = _spencer_law("spencer-quadratic", "current", per_amp=True, c0c=0.1 * PAPER.mr_damper.c0b / G / I_MAX,
-                         alpha_c=-0.2 * PAPER.mr_damper.alpha_b / G / I_MAX)
-    train = _measured(truth, _rig((0.0, 1.0, 2.0), "current"))
+    """1 s at 500 Hz, 0, 0.5, 1 A (a third of a second each), 1 % noise, α(i) bent down
+    (α_c < 0) and c0(i) up. Measured 2026-12-21 (2.9 s): NRMSE 0.0092 (noise 0.0091); α_b +2.5 %,
+    α_c −3.5 %, η +1.1 %; c0(i) within 1.9 % and the yield force α(i)·z_max within 2.5 % at each
+    level. Not identifiable from so short a record (as for the linear law, tests/test_damper_fit.py):
+    c1b, k1 and γ, β apart (their sum sets z_max), c0c (5 % of c0 at 1 A) alone: not asserted."""
+    truth = _spencer_law("spencer-quadratic", "current", per_amp=True, c0c=0.05 * PAPER.mr_damper.c0b / G,
+                         alpha_c=-0.1 * PAPER.mr_damper.alpha_b / G)
+    train = _measured(truth, _rig((0.0, 0.5, 1.0), "current", duration=1.0, hold=1.0 / 3.0).decimated(2))
     fit = fit_damper("spencer-quadratic", [train], starts=1)
     q, t = dict(fit.params.values), dict(truth.values)
-    assert fit.params.drive == "current" and fit.held == ()
+    assert fit.params.drive == "current" and fit.held == () and q["i_max"] == 1.0
     assert fit.nrmse_train < 1.05 * NOISE
-    for i in (0.0, 1.0, 2.0):
-        for law, tol in (("c0", 0.06), ("alpha", 0.03)):
-            sep = "_" if law == "alpha" else ""
-            got, want = (polynomial_law(i, *(p[f"{law}{sep}{s}"] for s in "abc")) for p in (q, t))
-            if law == "alpha":
-                got, want = got * math.sqrt(q["A"] / (q["beta"] + q["gamma"])), want * math.sqrt(
-                    t["A"] / (t["beta"] + t["gamma"]))
-            assert got == pytest.approx(want, rel=tol), (law, i)
+    for key, tol in (("alpha_b", 0.06), ("alpha_c", 0.08), ("eta", 0.03)):
+        assert abs(q[key] / t[key] - 1) < tol, f"{key}: {q[key] / t[key] - 1:+.3f}"
+    for i in (0.0, 0.5, 1.0):
+        c0 = [polynomial_law(i, p["c0a"], p["c0b"], p["c0c"]) for p in (q, t)]
+        yf = [polynomial_law(i, p["alpha_a"], p["alpha_b"], p["alpha_c"]) * math.sqrt(p["A"] / (p["beta"] + p["gamma"]))
+              for p in (q, t)]
+        assert c0[0] == pytest.approx(c0[1], rel=0.04) and yf[0] == pytest.approx(yf[1], rel=0.05), i

@@ -236,7 +236,8 @@ def test_a_library_fit_writes_a_damper_file_every_command_takes(tmp_path, capsys
 
 
 def test_the_fit_models_are_the_command_s_choices():
-    assert MODELS_CLI == tuple(FIT_MODELS) == ("spencer", "bingham", "kwok-tanh", "bouc-wen")
+    assert MODELS_CLI == tuple(FIT_MODELS) == ("spencer", "bingham", "kwok-tanh", "bouc-wen", "spencer-quadratic",
+                                               "spencer-cubic")
     for fm in FIT_MODELS.values():  # every fitted or held key is the model's own
         keys = set(FITTED) | {"A", "n", "x0"} if fm.name == "spencer" else {
             "eta", *(k.name for k in MODELS[fm.name].keys)}

@@ -260,7 +260,8 @@ def _uncertainty(sol, free: list[str], samples: int) -> dict[str, float]:
         sd = np.sqrt(np.clip(np.diag(np.linalg.inv(sol.jac.T @ sol.jac)) * sigma2, 0.0, None))
     except np.linalg.LinAlgError:
         sd = np.full(len(free), math.inf)
-    return {k: float(math.expm1(s)) if math.isfinite(s) else math.inf for k, s in zip(free, sd)}
+    # e^s overflows a float above s ≈ 709: a parameter that unknown is not identifiable (inf).
+    return {k: float(math.expm1(s)) if math.isfinite(s) and s < 700.0 else math.inf for k, s in zip(free, sd)}
 
 
 # --- the library's models (docs/model.md §3.13) ---------------------------------------------
