@@ -12,7 +12,10 @@ Every model has the same drive (docs/model.md §3.8): a first-order filter of ra
     u̇ = −η·(u − g·v),    v the command voltage (V, 0 … Vmax),
 with ``drive = "voltage"`` (default: g = 1, u in V, slopes per volt, as Spencer's Eq. 14) or
 ``drive = "current"`` (g = i_max/Vmax A/V, u in A, slopes per ampere, ``i_max`` the current at
-full command): the shape of a data set measured against coil current.
+full command): the shape of a data set measured against coil current. The Spencer models with
+polynomial laws (``spencer-quadratic``, ``spencer-cubic``: c0, c1, α polynomial in u, their u²
+and u³ coefficients per V² and V³, or per A² and A³) run on the Spencer kernels with the drive
+folded into their coefficients (``spencer_laws.py``, docs/model.md §3.13).
 """
 
 from __future__ import annotations

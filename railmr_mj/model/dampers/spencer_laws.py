@@ -24,8 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from railmr_mj.model.mr_damper import (PK_ORDER, POLY_ORDER, spencer_advance, spencer_force,
-                                       spencer_replay)
+from railmr_mj.model.mr_damper import PK_ORDER, POLY_ORDER, spencer_advance, spencer_force, spencer_replay
 
 __all__ = ["KIND", "polynomial_law", "pack_laws", "advance", "force", "replay"]
 
