@@ -36,6 +36,7 @@ from railmr_mj.apps.run_args import add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.sweep_spec import SweepSpec
 from railmr_mj.jsonable import dumps
 from railmr_mj.model.damper_record import LENGTH_UNITS, DamperDataError, DamperRecord, read_damper_csv
+from railmr_mj.model.mr_damper import POLY_ORDER
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
 from railmr_mj.model.track_level import SPELLINGS
 from railmr_mj.sim.engines import ENGINES
@@ -220,6 +221,9 @@ def fit_report(fit: DamperFit, train: list[DamperRecord], test: list[DamperRecor
 def _why_held(name: str) -> str:
     if name == "eta":
         return "no command change inside a record: the voltage filter's rate is not seen"
+    if name in POLY_ORDER:  # damper_fit holds u² terms below three levels, u³ terms below four
+        power, needed = ("u²", 3) if name.endswith("c") else ("u³", 4)
+        return f"fewer than {needed} command levels: the law's {power} term is not seen"
     return "one command level only: the voltage slopes are not seen"
 
 
