@@ -20,8 +20,10 @@ from railmr_mj import defaults
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.atomic_io import quiet_rerun
 from railmr_mj.apps.compare_entry import SEPARATOR, entity_name, mode_of, model_based_laws
+from railmr_mj.apps.compare_full import DEFAULT_SPEEDS_KMH, full_json, full_markdown, full_summary, lateral_figure
 from railmr_mj.apps.compare_report import compare_markdown, write_figures
 from railmr_mj.apps.compare_robustness import PERTURBATIONS, degradation, robust_laws, robustness_cases
+from railmr_mj.apps.compare_stability import DIVERGED, is_diverged
 from railmr_mj.apps.compare_spec import (
     NOMINAL,
     PASSIVE_BEST,
@@ -37,10 +39,12 @@ from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.run_args import add_damper, add_design_model, add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.study_folder import EXISTING, add_existing, existing_choice
 from railmr_mj.apps.sweep import SweepError, run_cases
+from railmr_mj.apps.sweep_files import read_json, run_folder, table_row
 from railmr_mj.jsonable import dumps
 from railmr_mj.messages import unknown_name
 from railmr_mj.model.track_level import SPELLINGS
 from railmr_mj.sim.engines import ENGINES
+from railmr_mj.sim.scenario import MODELS
 from railmr_mj.sim.simulate import simulate
 
 __all__ = ["add_arguments", "cmd_compare", "run_compare", "compare_json"]
@@ -56,7 +60,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "better; on a flexible car body, e.g. --params examples/flexible_car_body.toml "
                    f"--controllers semiactive-comfort,semiactive-comfort{SEPARATOR}flexible "
                    "(docs/controllers.md)")
-    add_speeds(p)
+    add_speeds(p, default="the parameters' V; with --model full "
+               + ", ".join(f"{v:g}" for v in DEFAULT_SPEEDS_KMH))
     p.add_argument("--tracks", action="append", metavar="NAME[,NAME…]", help="default fra6")
     p.add_argument("--levels", action="append", metavar="X[,X…]",
                    help=f"{SPELLINGS} (default {defaults.LEVEL:g}, the spectrum's own amplitude; "
@@ -73,6 +78,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_damper(p)
     add_vehicle(p)
     add_design_model(p, note=f"; a --controllers entry LAW{SEPARATOR}MODEL names its own")
+    p.add_argument("--model", choices=MODELS, default=None,
+                   help="vehicle model of every run: vertical (default) or full (with lateral "
+                        "dynamics, as railmr sweep --model full); full adds the lateral comfort, "
+                        "N_MV and stability-margin tables, and a lateral mode puts MR dampers in "
+                        "the lateral positions itself (docs/lateral.md, \"Comparing lateral laws\")")
     p.add_argument("--robustness", action="store_true",
                    help="rerun the best three laws and passive-on under perturbations")
     p.add_argument("--out", default="compare-out", metavar="DIR", help="output directory")
@@ -91,11 +101,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def spec_from_args(args: argparse.Namespace) -> CompareSpec:
-    return CompareSpec.from_flags(args.controllers, robustness=args.robustness, speed_kmh=args.speed_kmh,
+    speeds = args.speed_kmh
+    if speeds is None and args.model == "full":  # up to and beyond the passive critical speed
+        speeds = list(DEFAULT_SPEEDS_KMH)
+    return CompareSpec.from_flags(args.controllers, robustness=args.robustness, speed_kmh=speeds,
                                   tracks=args.tracks, levels=args.levels, seeds=args.seeds,
                                   duration=args.duration, engine=args.engine, params=args.params,
                                   damper=args.damper, length_unit=args.length_unit,
-                                  vehicle=args.vehicle, design_model=args.design_model)
+                                  vehicle=args.vehicle, design_model=args.design_model,
+                                  model=args.model)
 
 
 def compare_json(cases, summary: CompareSummary, best) -> dict:
@@ -132,8 +146,13 @@ def _run_compare(spec: CompareSpec, out: Path, workers: int | None, dask_schedul
     # passive-best, so that grouping by mode never mixes it with the paper's Passive. A row
     # MODE@MODEL's are labelled so too: never mixed with its law on the study's design model.
     labels = {c.case.run_id: c.controller for c in cases if c.controller != c.case.mode}
-    report = run_cases([c.case for c in cases], out, workers, dask_scheduler, progress, labels=labels)
-    summary = summarize(cases, report.rows)
+    full = spec.grid.model == "full"
+    # A full-vehicle run that diverged is data (compare_full): kept, not run again on resume.
+    kept = [c.case for c in cases if full and _diverged_before(out, c.case)]
+    report = run_cases([c.case for c in cases if c.case not in kept], out, workers, dask_scheduler,
+                       progress, table_cases=[c.case for c in cases], labels=labels)
+    report.rows += [table_row(c, run_folder(out, c), out, labels.get(c.run_id)) for c in kept]
+    summary = _summary(cases, report.rows, full)
     robust = None
     if spec.robustness:
         laws = robust_laws(summary)
@@ -141,15 +160,43 @@ def _run_compare(spec: CompareSpec, out: Path, workers: int | None, dask_schedul
         cases += robustness_cases(spec, cases, laws, out)
         report = run_cases([c.case for c in cases], out, workers, dask_scheduler, progress, labels=labels)
         robust = degradation(cases, {r["run_id"]: r for r in report.rows})
-        summary = dataclasses.replace(summarize(cases, report.rows), perturbed=robust)
+        summary = dataclasses.replace(_summary(cases, report.rows, full), perturbed=robust)
     figures = write_figures(summary, out)
+    lateral = full_summary(cases, report.rows) if full else None
+    if lateral is not None:
+        figures += [f for f in (lateral_figure(lateral, out),) if f is not None]
     wall = time.perf_counter() - start
     data = compare_json(cases, summary, best)
     if robust is not None:
         data["robustness"] = {"perturbations": {p.name: p.description for p in PERTURBATIONS},
                               "degradation_pct": robust}
-    write_reports(out, dumps(data, indent=2) + "\n", compare_markdown(spec, summary, best, wall, figures))
+    if lateral is not None:
+        data["full"] = full_json(lateral)
+    markdown = compare_markdown(spec, summary, best, wall, figures,
+                                extra=[full_markdown(lateral)] if lateral is not None else [])
+    write_reports(out, dumps(data, indent=2) + "\n", markdown)
     return summary, report
+
+
+def _diverged_before(out: Path, case) -> bool:
+    """Whether an earlier call left ``case`` diverged (its error.json): data, not a failure."""
+    error = read_json(run_folder(out, case) / "error.json")
+    return error is not None and error.get("error_type") == DIVERGED
+
+
+def _diverged_count(rows) -> int:
+    return sum(map(is_diverged, rows))
+
+
+def _summary(cases, rows, full: bool) -> CompareSummary:
+    """:func:`summarize`; on the full vehicle a diverged run is not missing (it finished, as data)."""
+    summary = summarize(cases, rows)
+    if not full:
+        return summary
+    by_id = {r["run_id"]: r for r in rows}
+    missing = sum(1 for c in cases if by_id.get(c.case.run_id, {}).get("status") != "ok"
+                  and not is_diverged(by_id.get(c.case.run_id, {})))
+    return dataclasses.replace(summary, missing=missing)
 
 
 def write_reports(out: Path, data_json: str, markdown: str) -> None:
@@ -224,7 +271,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         print(f"compare: {report.total} runs, {report.skipped} already done (skipped), "
               f"{report.completed} completed, {report.failed} failed, {report.missing} not run; "
-              f"{report.wall_time:.0f} s")
+              f"{report.wall_time:.0f} s"
+              + (f"; {_diverged_count(report.rows)} diverged (data: counted in compare.md, left out "
+                 "of the means)" if spec.grid.model == "full" else ""))
         print(Path(args.out) / "compare.md")
         print((Path(args.out) / "compare.md").read_text().split("## Verdict\n", 1)[1].split("\n\n")[0])
     return 0 if summary.missing == 0 else 1

@@ -77,6 +77,8 @@ def _paired_text(row, ref: str, name: str) -> str:
 
 def _condition_verdict(r: Ranking) -> str:
     best = r.best_realizable()
+    if best is None:
+        return f"- **{r.condition.label()}**: no realizable row has a bounded run (every run diverged)."
     laws = [row for row in r.rows if is_law(row.controller)]
     text = (f"- **{r.condition.label()}**: the most comfortable realizable row is "
             f"**{_name(best.controller)}** (car-body Wb RMS {_num(best.wb.mean, '.3f', 1e3)}e-3 m/s²).")
@@ -133,7 +135,9 @@ def overview_table(summary: CompareSummary) -> str:
 
 
 def compare_markdown(spec: CompareSpec, summary: CompareSummary, best_passive: Mapping[Condition, object],
-                     wall_s: float, figures: list[str]) -> str:
+                     wall_s: float, figures: list[str], extra: Sequence[str] = ()) -> str:
+    """The report; ``extra``: sections placed before the robustness and figure sections (the
+    full vehicle's lateral tables, :mod:`railmr_mj.apps.compare_full`)."""
     g = spec.grid
     overlap = sorted(set(g.seeds) & set(TUNING_SEEDS))
     txt = [
@@ -166,11 +170,12 @@ def compare_markdown(spec: CompareSpec, summary: CompareSummary, best_passive: M
                  if pb is not None else ""), _ranking_table(r)]
     txt += ["\n## Sperling's scale\n",
             "Car-body Wz of the best realizable law per operating point: " + "; ".join(
-                f"{r.condition.label()}: {_wz(r.best_realizable().wz.mean)}"
+                f"{r.condition.label()}: {_wz(r.best_realizable().wz.mean if r.best_realizable() else math.nan)}"
                 for r in summary.rankings) + ".\n"]
     design = design_table(summary, g.design_model)
     if design:
         txt += ["\n## Design models\n", design]
+    txt += list(extra)
     if summary.perturbed:
         txt += ["\n## Robustness\n", _robustness_table(summary.perturbed)]
     if figures:

@@ -27,9 +27,10 @@ from railmr_mj.apps.study_folder import (
     move_aside,
 )
 from railmr_mj.apps.sweep_spec import Case, SweepError, SweepSpec
-from railmr_mj.model.params import load_params, params_to_toml
+from railmr_mj.model.params import load_params, params_to_toml, read_toml
 from railmr_mj.model.track import SPECTRA
 from railmr_mj.model.track_level import describe_level
+from railmr_mj.model.vehicle_full import DEVICES_SECTION, LATERAL_SECTION, NONLINEAR_SECTION, load_full_params
 from railmr_mj.sim.runspec import RunSpec
 
 __all__ = ["PASSIVE_BEST", "REFERENCES", "TUNING_SEEDS", "CompareSpec", "CompareCase",
@@ -186,16 +187,22 @@ def _condition_name(cond: Condition) -> str:
 
 def passive_best_params(spec: CompareSpec, out: Path, log=print) -> dict[Condition, tuple[Path, PassiveBest]]:
     """The passive-best parameter file of each condition (searched once, then read back)."""
-    base_params = load_params(spec.grid.params, damper=spec.grid.damper, vehicle=spec.grid.vehicle)
+    g = spec.grid
+    full = g.model == "full"
+    # The full vehicle: its vertical plane (the search runs the 9-DOF model on it: the planes do
+    # not couple on straight track), and the file keeps the --params file's lateral tables.
+    base_params = g.file_params() if full else load_params(g.params, damper=g.damper, vehicle=g.vehicle)
+    lateral_text = _lateral_tables(g.params) if full else ""
     folder = out / PASSIVE_BEST
     folder.mkdir(parents=True, exist_ok=True)
-    g = spec.grid
     found = {}
     # What the search depends on: a cached result is reused only when all of it is the same.
     key = {"params": base_params.digest(), "duration": g.duration, "dt": g.dt, "settle": g.settle,
            "wheelset_input": g.wheelset_input, "seeds": list(TUNING_SEEDS)}
     if g.length_unit != "m":  # absent in metres, so searches cached before it stay valid
         key["length_unit"] = g.length_unit
+    if full:  # absent on the vertical model, so its cached searches stay valid
+        key["lateral_tables"] = lateral_text
     for cond in dict.fromkeys(c.condition for c in nominal_cases(spec)):
         path, record = folder / f"{_condition_name(cond)}.toml", folder / f"{_condition_name(cond)}.json"
         params = base_params if cond.speed_kmh is None else base_params.replace("vehicle", V=cond.speed_kmh / 3.6)
@@ -212,10 +219,33 @@ def passive_best_params(spec: CompareSpec, out: Path, log=print) -> dict[Conditi
                 f"(Wb RMS {1e3 * best.wb_rms:.4g}e-3 m/s², seeds {list(TUNING_SEEDS)})")
             # The file holds the base parameters with that csz; the case applies its speed.
             atomic_io.write_text(path, params_to_toml(base_params.replace("vehicle", csz=best.csz),
-                                 f"passive-best for {cond.label()}: csz = {best.csz!r} N·s/m"))
+                                 f"passive-best for {cond.label()}: csz = {best.csz!r} N·s/m")
+                                 + lateral_text)
             atomic_io.write_text(record, json.dumps({**best.to_dict(), "key": key}, indent=2))
         found[cond] = (path, best)
     return found
+
+
+_FULL_TABLES = (LATERAL_SECTION, DEVICES_SECTION, NONLINEAR_SECTION)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (str, list)):
+        return json.dumps(value)  # a basic string or an array of numbers: valid TOML as written
+    return repr(value)
+
+
+def _lateral_tables(params: str | None) -> str:
+    """The full vehicle's own tables of a ``--params`` file (``[lateral]``,
+    ``[lateral_devices]``, ``[nonlinear]``) as TOML text; "" without a file or such tables."""
+    data = {} if params is None else read_toml(Path(params))
+    lines = []
+    for section in _FULL_TABLES:
+        if isinstance(data.get(section), dict):
+            lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}" for k, v in data[section].items()]
+    return "\n".join(lines) + ("\n" if lines else "")
 
 
 def _length_unit(grid: SweepSpec, track_name: str) -> str:
@@ -244,7 +274,8 @@ def compare_cases(spec: CompareSpec, out: Path, log=print) -> tuple[list[Compare
     cases = nominal_cases(spec)
     best = passive_best_params(spec, out, log)
     g = spec.grid
-    digest = {cond: load_params(path, damper=g.damper, vehicle=g.vehicle).digest()
+    digest = {cond: (load_full_params(path).params if g.model == "full"
+                     else load_params(path, damper=g.damper, vehicle=g.vehicle)).digest()
               for cond, (path, _) in best.items()}
     for cond, (path, _) in best.items():
         for seed in g.seeds:
@@ -252,7 +283,7 @@ def compare_cases(spec: CompareSpec, out: Path, log=print) -> tuple[list[Compare
                         seed=seed, duration=g.duration, engine=g.engine, dt=g.dt, params=str(path),
                         settle=g.settle, wheelset_input=g.wheelset_input,
                         sensor_noise=g.sensor_noise, params_sha256=digest[cond], damper=g.damper,
-                        length_unit=_length_unit(g, cond.track), vehicle=g.vehicle)
+                        length_unit=_length_unit(g, cond.track), vehicle=g.vehicle, model=g.model)
             cases.append(CompareCase(PASSIVE_BEST, NOMINAL, case))
     return cases, {cond: b for cond, (_, b) in best.items()}
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from controllers.registry import MODES
 from railmr_mj.analysis.comfort import FLOOR_LOCATIONS, INDICES, LOCATIONS, metric_name
+from railmr_mj.analysis.comfort_lateral import LATERAL_INDICES
 from railmr_mj.analysis.metrics import METRICS
 from railmr_mj.apps.compare_entry import mode_of, split_entry
 from railmr_mj.apps.compare_spec import NOMINAL, PASSIVE_BEST, REFERENCES, CompareCase, Condition
@@ -95,8 +96,10 @@ class Ranking:
     condition: Condition
     rows: tuple[RankRow, ...]
 
-    def best_realizable(self) -> RankRow:
-        return next(r for r in self.rows if not is_bound(r.controller))
+    def best_realizable(self) -> RankRow | None:
+        """The first row that is not a bound; None when there is none (every run of the point
+        diverged, ``railmr compare --model full``)."""
+        return next((r for r in self.rows if not is_bound(r.controller)), None)
 
 
 @dataclass(frozen=True)
@@ -159,6 +162,9 @@ def _controller(name: str, runs: Mapping, by: Mapping) -> ControllerSummary:
     # The floor positions of a flexible car body where the runs have them (a rigid one's stays as it was).
     where = LOCATIONS + tuple(loc for loc in FLOOR_LOCATIONS if _has(rows, metric_name(loc, "wb_rms")))
     comfort = {loc: {i: _column_mean(rows, metric_name(loc, i)) for i in INDICES} for loc in where}
+    for loc in where:  # a full-vehicle run's lateral indices (a vertical run's rows have none)
+        comfort[loc].update({i: _column_mean(rows, metric_name(loc, i)) for i in LATERAL_INDICES
+                             if _has(rows, metric_name(loc, i))})
     rms = {k: _column_mean(rows, METRICS[k].column) for k in TABLE3_KEYS}
     return ControllerSummary(
         controller=name, comfort=comfort, rms=rms,
