@@ -217,7 +217,10 @@ def record_comparisons(spec: CompareSpec, summary: CompareSummary, out: str | Pa
     cases, _ = compare_cases(spec, Path(out), log=lambda *a: None)
     seed, paths = spec.grid.seeds[0], []
     for r in summary.rankings:
-        chosen = recorded_rows(r)
+        present = {row.controller for row in r.rows}  # a row whose runs all diverged has none
+        chosen = [name for name in recorded_rows(r) if name in present]
+        if "passive-on" not in chosen:
+            continue
         picked = {c.controller: c.case for c in cases if c.perturbation == NOMINAL
                   and c.condition == r.condition and c.case.seed == seed and c.controller in chosen}
         results = {}

@@ -135,6 +135,11 @@ def _ranks(rows: Sequence[LateralRow], key: str) -> dict[str, str]:
     return {r.controller: ranks.get(r.controller, "–") for r in rows}
 
 
+def _spread(s: Stat) -> str:
+    """Mean ± std in 10⁻³ m/s², or – without a bounded run."""
+    return "–" if s.n == 0 else f"{_num(s.mean, '.3f', 1e3)} ± {_num(s.std, '.3f', 1e3)}"
+
+
 def _kmh(x: float | None) -> str:
     return "–" if x is None else f"{x:.1f}"
 
@@ -157,7 +162,7 @@ def _table(r: LateralRanking, fs: FullSummary) -> str:
         i += np.isfinite(row.wd.mean)
         lines.append(
             f"| {i if np.isfinite(row.wd.mean) else '–'} | {_name(row.controller)} "
-            f"| {_num(row.wd.mean, '.3f', 1e3)} ± {_num(row.wd.std, '.3f', 1e3)} | {wb[row.controller]} "
+            f"| {_spread(row.wd)} | {wb[row.controller]} "
             f"| {_num(row.wb.mean, '.3f', 1e3)} | {_num(row.n_mv.mean, '.3f')} | {nmv[row.controller]} "
             f"| {_num(row.travel.mean, '.2f', 1e3)} | {_num(row.force.mean, '.0f')} "
             f"| {_num(-row.power.mean, '.1f')} | {row.diverged} of {row.runs} "

@@ -103,7 +103,10 @@ class CompareSpec:
         names = [parse_entry(n, valid, study_design) for n in names]
         names = list(dict.fromkeys(names + list(REFERENCES)))
         modes = [n for n in names if n != PASSIVE_BEST and not has_design_suffix(n)]
-        return cls(tuple(names), SweepSpec.from_flags(modes=modes, **grid), robustness)
+        spec = cls(tuple(names), SweepSpec.from_flags(modes=modes, **grid), robustness)
+        if robustness and spec.grid.model == "full":  # its perturbed plants are the vertical model's
+            raise SweepError("--robustness perturbs the vertical model only: run it without --model full")
+        return spec
 
     def to_dict(self) -> dict[str, Any]:
         return {"controllers": list(self.controllers), "grid": self.grid.to_dict(),
