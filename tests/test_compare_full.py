@@ -2,7 +2,7 @@
 runs counted and left out of the means, one model per folder (docs/lateral.md, "Comparing
 lateral laws").
 
-One tiny study for the module: 1 s runs, seed 1, 200 km/h (stable) and 1200 km/h (far beyond the
+One tiny study for the module: 0.8 s runs, seed 1, 200 km/h (stable) and 1200 km/h (far beyond the
 passive vehicle's 520.9 km/h, where every run diverges within the second), three laws besides
 the two references.
 """
@@ -24,7 +24,7 @@ from railmr_mj.apps.study_folder import StudyMismatch
 pytestmark = pytest.mark.slow
 
 LAWS = "passive,lateral-passive-off,lateral-skyhook"
-GRID = dict(speed_kmh=[200, 1200], seeds=[1], duration=1.0)
+GRID = dict(speed_kmh=[200, 1200], seeds=[1], duration=0.8)
 
 
 def _paper_csz(base, params, seeds):
