@@ -20,6 +20,7 @@ from railmr_mj.apps.compare import run_compare
 from railmr_mj.apps.compare_spec import CompareSpec
 from railmr_mj.apps.compare_stability import linear_margin
 from railmr_mj.apps.study_folder import StudyMismatch
+from railmr_mj.apps.sweep_spec import SweepError
 
 pytestmark = pytest.mark.slow
 
@@ -117,3 +118,12 @@ def test_a_fixed_voltage_row_is_linearised_as_its_viscous_equivalent():
     off, on = linear_margin("lateral-passive-off", None), linear_margin("lateral-passive-on", None)
     assert on.critical_kmh > off.critical_kmh
     assert "0 V as c_eq" in off.linearisation and "Vmax as c_eq" in on.linearisation
+
+
+@pytest.mark.parametrize("flags, message", [
+    (dict(engine="mujoco"), "analytic engine only"),  # each run would fail alike: said once
+    (dict(robustness=True), "vertical model only"),
+])
+def test_refused_in_one_line_before_any_run(flags, message):
+    with pytest.raises(SweepError, match=message):
+        CompareSpec.from_flags("lateral-skyhook", model="full", **flags)

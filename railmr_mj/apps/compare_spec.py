@@ -106,6 +106,10 @@ class CompareSpec:
         spec = cls(tuple(names), SweepSpec.from_flags(modes=modes, **grid), robustness)
         if robustness and spec.grid.model == "full":  # its perturbed plants are the vertical model's
             raise SweepError("--robustness perturbs the vertical model only: run it without --model full")
+        lateral = [m for m in spec.grid.modes if "vertical" not in MODES[m].models]
+        if lateral and spec.grid.engine != "analytic":  # each run would fail the same way: say it once
+            raise SweepError(f"{', '.join(lateral)}: the lateral laws run on the analytic engine only: "
+                             "use --engine analytic")
         return spec
 
     def to_dict(self) -> dict[str, Any]:
