@@ -314,7 +314,8 @@ class SweepSpec:
                 raise SweepError(unknown_name("mode", m, modes))
             if self.model in MODELS and self.model not in MODES[m].models:
                 raise SweepError(f"mode {m} acts on devices of the {' or '.join(MODES[m].models)} "
-                                 f"vehicle model only: sweep it with model = {MODES[m].models[0]!r}")
+                                 f"vehicle model only: add --model {MODES[m].models[0]} (model = "
+                                 f"{MODES[m].models[0]!r} in a sweep file)")
         if self.engine not in ENGINES:
             raise SweepError(unknown_name("engine", self.engine, ENGINES))
         if not isinstance(self.damper, str):
