@@ -38,6 +38,7 @@ import scipy.linalg
 from railmr_mj.model.analytic import StateSpace, passenger_matrix
 from railmr_mj.model.params import Params
 
+from .design_memo import memoized
 from .lqg import LQGController
 
 __all__ = ["COMFORT_RHO", "comfort_gain", "ComfortLQGController"]
@@ -45,6 +46,7 @@ __all__ = ["COMFORT_RHO", "comfort_gain", "ComfortLQGController"]
 COMFORT_RHO = 3e-9  # (m/s²)² per N², weight on the desired forces
 
 
+@memoized
 def comfort_gain(ss: StateSpace, P: np.ndarray, rho: float = COMFORT_RHO,
                  sensors: np.ndarray | None = None) -> np.ndarray:
     """LQR gain K (4×18; N/m, N/rad, N·s/m, N·s/rad) minimising E[y_cᵀy_c + ρ uᵀu].

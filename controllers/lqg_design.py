@@ -45,6 +45,8 @@ import scipy.linalg
 from railmr_mj.model.analytic import StateSpace, build_matrices, sensor_matrix, state_space
 from railmr_mj.model.params import Params
 
+from .design_memo import memoized
+
 __all__ = [
     "DesignModel",
     "design_model",
@@ -185,6 +187,7 @@ def care_residual(A, B, Q, R, X, S=None) -> float:
     return float(np.abs(res).max() / scale)
 
 
+@memoized
 def lqr_gain(ss: StateSpace, Q, R, return_riccati: bool = False):
     """Continuous LQR gain, u_d = −K x̂ (Equations 17–18).
 
@@ -214,6 +217,7 @@ def lqr_gain(ss: StateSpace, Q, R, return_riccati: bool = False):
     return (K, S) if return_riccati else K
 
 
+@memoized
 def kalman_gain(ss: StateSpace, Qf, Rf, noise_correlation: Literal["ignore", "include"] = "ignore",
                 return_riccati: bool = False):
     """Continuous Kalman gain Kf of the estimator x̂̇ = A x̂ + B u + Kf (y − Co x̂ − D u).
@@ -276,6 +280,7 @@ def check_dt(dt: float) -> float:
     return float(dt)
 
 
+@memoized
 def discretize_estimator(ss: StateSpace, Kf, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretisation of the continuous estimator at the control step dt.
 
@@ -304,6 +309,7 @@ def discretize_estimator(ss: StateSpace, Kf, dt: float) -> tuple[np.ndarray, np.
     return _zoh(Ae, Be, dt)
 
 
+@memoized
 def discretize_estimator_foh(ss: StateSpace, Kf, dt: float):
     """Exact discretisation of the continuous estimator with u held and z = y − D u linear.
 

@@ -21,10 +21,12 @@ from railmr_mj.analysis.metrics import metric_units, rms_group
 from railmr_mj.apps.run_args import CommandError, parse_run_command
 from railmr_mj.apps.sweep_spec import Case, SweepError, _sha256_file
 from railmr_mj.manifest import manifest
-from railmr_mj.sim.scenario import Result
+from railmr_mj.model.params import Params
+from railmr_mj.sim.runspec import RunSpec
+from railmr_mj.sim.scenario import Result, Scenario
 from railmr_mj.sim.simulate import simulate
 
-__all__ = ["simulate_case", "execute_case", "replay", "comfort_notes"]
+__all__ = ["simulate_case", "prepare_case", "execute_case", "summary_outcome", "replay", "comfort_notes"]
 
 
 def comfort_notes(span: float, result: Result) -> list[str]:
@@ -44,11 +46,18 @@ def simulate_case(case: Case):
     Returns (Result, Params used, every registered metric, t_start) (``tests/test_sweep.py``
     also checks the RMS values against ``railmr run --json`` bit for bit).
     """
+    spec, params, scenario = prepare_case(case)
+    res = simulate(scenario, engine=spec.engine, progress=False)
+    return res, params, res.metrics(t_start=spec.t_start), spec.t_start
+
+
+def prepare_case(case: Case) -> tuple[RunSpec, Params, Scenario]:
+    """The case's RunSpec, the Params it uses and its Scenario, built as ``railmr run`` builds
+    them (what :func:`simulate_case` runs, and :mod:`railmr_mj.apps.sweep_batch` batches)."""
     _check_track_file(case)
     spec = case.runspec()
     params = spec.load_params()  # refuses a parameter file whose values differ from the plan's
-    res = simulate(spec.scenario(params), engine=spec.engine, progress=False)
-    return res, params, res.metrics(t_start=spec.t_start), spec.t_start
+    return spec, params, spec.scenario(params)
 
 
 def _check_track_file(case: Case) -> None:
@@ -93,7 +102,13 @@ def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
         res, params, metrics, t_start = simulate_case(case)
     except Exception as exc:  # a failed run is data: record it, let the others go on
         return _failure(case, exc, base, time.perf_counter() - start)
-    wall = time.perf_counter() - start
+    return summary_outcome(case, base, res, params, metrics, t_start, time.perf_counter() - start)
+
+
+def summary_outcome(case: Case, base: dict[str, Any], res: Result, params: Params,
+                    metrics: dict[str, float], t_start: float, wall: float) -> dict[str, Any]:
+    """The content of a finished run's ``summary.json``: ``base`` (run id, parameters, replay)
+    and the run's metrics, comfort block, notes and manifest; ``wall`` the run's wall time (s)."""
     man = manifest(case.to_dict(), case.engine, params, case.seed, res.meta["n_steps"], case.dt,
                    case.command(), wall)
     return {**base, "status": "ok", "rms": rms_group(metrics), "metrics": metrics,

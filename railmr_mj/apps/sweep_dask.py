@@ -1,7 +1,8 @@
 """A sweep's Dask backend: a ``distributed.LocalCluster`` or a running scheduler.
 
-One job: map cases over the cluster's workers, hand each outcome to ``on_done`` (a lost task's
-case to ``on_lost``) in this process, which writes the files, and tell a lost scheduler (the
+One job: map batches of cases (:mod:`railmr_mj.apps.sweep_batch`, one task each) over the
+cluster's workers, hand each case's outcome to ``on_done`` (each case of a lost task to
+``on_lost``) in this process, which writes the files, and tell a lost scheduler (the
 sweep ends with a one-line ConnectionError, its finished runs kept) from a lost task.
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 import logging
 import time
 
-from railmr_mj.apps.dask_task import execute_case
+from railmr_mj.apps.dask_task import execute_cases
 from railmr_mj.apps.sweep_spec import Case
 
 __all__ = ["run_dask", "scheduler_lost", "RECONNECT_WAIT"]
@@ -19,7 +20,14 @@ __all__ = ["run_dask", "scheduler_lost", "RECONNECT_WAIT"]
 RECONNECT_WAIT = 5.0  # s a Dask client may take to get its scheduler back before the sweep calls it gone
 
 
-def run_dask(pending: list[Case], address: str, on_done, on_lost) -> None:
+def _key(job: list[Case]) -> str:
+    """A task's key: a single run's as before batches (``railmr-run-<id>``), a batch's by its
+    first run (every run is in one batch) and its size."""
+    first = job[0].run_id
+    return f"railmr-run-{first}" if len(job) == 1 else f"railmr-batch-{first}-{len(job)}"
+
+
+def run_dask(jobs: list[list[Case]], address: str, on_done, on_lost) -> None:
     # Imported here, not at the top: distributed costs ~1 s of start-up that every other
     # command (and every pool worker) would pay; it imports nothing of railmr.
     from distributed import Client, LocalCluster, as_completed
@@ -35,21 +43,23 @@ def run_dask(pending: list[Case], address: str, on_done, on_lost) -> None:
     else:
         client = Client(address)
     try:
-        futures = client.map(execute_case, [c.to_dict() for c in pending], pure=False,
-                             key=[f"railmr-run-{c.run_id}" for c in pending])
-        cases = {f.key: c for f, c in zip(futures, pending)}
+        futures = client.map(execute_cases, [[c.to_dict() for c in job] for job in jobs], pure=False,
+                             key=[_key(job) for job in jobs])
+        batch = {f.key: job for f, job in zip(futures, jobs)}
         for fut in as_completed(futures):
             try:
-                outcome = fut.result()
+                outcomes = fut.result()
             except Exception as exc:  # a worker died or the task was lost
                 if scheduler_lost(client, exc):
                     _quiet_distributed()
                     raise ConnectionError(f"the Dask scheduler {address} went away during the sweep; "
                                           "the finished runs are kept: run the same command again "
                                           "to resume") from None
-                on_lost(cases[fut.key], exc)
+                for case in batch[fut.key]:
+                    on_lost(case, exc)
             else:
-                on_done(cases[fut.key], outcome)
+                for case, outcome in zip(batch[fut.key], outcomes):
+                    on_done(case, outcome)
     finally:
         client.close()
         if cluster is not None:

@@ -1,7 +1,8 @@
 """A sweep's local backend: a process pool of forkserver workers (:mod:`railmr_mj.forkserver`).
 
-One job: run cases on worker processes and hand each outcome to ``on_done`` (or the case of a
-worker that died to ``on_lost``) in this process, which writes the files; stop the workers at
+One job: run batches of cases (:mod:`railmr_mj.apps.sweep_batch`) on worker processes and hand
+each case's outcome to ``on_done`` (or each case of a batch whose worker died to ``on_lost``)
+in this process, which writes the files; stop the workers at
 once on Ctrl-C, SIGTERM or SIGHUP; end a worker whose sweep process is gone.
 """
 
@@ -12,21 +13,24 @@ import os
 import threading
 import time
 
+import numba
 from tqdm import tqdm
 
 from railmr_mj import forkserver
-from railmr_mj.apps.sweep_case import execute_case
+from railmr_mj.apps.sweep_batch import execute_cases
 from railmr_mj.apps.sweep_spec import Case
 
 __all__ = ["run_pool"]
 
 
-def _init_worker(pid: int, period: float = 1.0) -> None:
+def _init_worker(pid: int, threads: int, period: float = 1.0) -> None:
     """Worker initializer: end this worker once the sweep's process ``pid`` is gone (however
     it ended, even SIGKILL), rather than run on as an orphan. tqdm gets a thread lock: its
     default multiprocessing lock is a named semaphore that a killed worker would leak (and
-    the resource tracker report at exit)."""
+    the resource tracker report at exit). A batch steps its runs on ``threads`` threads: the
+    workers together then use the cores once, not once each (no result depends on it)."""
     tqdm.set_lock(threading.RLock())
+    numba.set_num_threads(threads)
 
     def watch() -> None:
         while True:
@@ -56,18 +60,23 @@ def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
     pool.shutdown(wait=True, cancel_futures=True)
 
 
-def run_pool(pending: list[Case], workers: int, on_done, on_lost) -> None:
+def run_pool(jobs: list[list[Case]], workers: int, on_done, on_lost) -> None:
+    """Run each batch of ``jobs`` on one of ``workers`` processes; outcomes as batches end."""
+    threads = max(1, min(numba.config.NUMBA_NUM_THREADS, (os.cpu_count() or 1) // workers))
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=forkserver.context(),
-                                  initializer=_init_worker, initargs=(os.getpid(),))
+                                  initializer=_init_worker, initargs=(os.getpid(), threads))
     try:
-        futures = {pool.submit(execute_case, c.to_dict()): c for c in pending}
+        futures = {pool.submit(execute_cases, [c.to_dict() for c in job]): job for job in jobs}
         for fut in cf.as_completed(futures):
+            job = futures[fut]
             try:
-                outcome = fut.result()
-            except Exception as exc:  # the worker died (not the run's own failure)
-                on_lost(futures[fut], exc)
+                outcomes = fut.result()
+            except Exception as exc:  # the worker died (not a run's own failure)
+                for case in job:
+                    on_lost(case, exc)
             else:
-                on_done(futures[fut], outcome)
+                for case, outcome in zip(job, outcomes):
+                    on_done(case, outcome)
     except BaseException:  # Ctrl-C, SIGTERM, SIGHUP (railmr_mj.apps.signals), a write error
         _stop_pool(pool)
         raise

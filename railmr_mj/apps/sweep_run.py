@@ -30,7 +30,7 @@ from railmr_mj.apps.study_folder import (
     mismatch_message,
     move_aside,
 )
-from railmr_mj.apps.sweep_case import execute_case
+from railmr_mj.apps.sweep_batch import BATCH_SIZE, batches, execute_cases
 from railmr_mj.apps.sweep_dask import run_dask
 from railmr_mj.apps.sweep_files import (
     atomic_write,
@@ -94,6 +94,7 @@ def run_sweep(
               progress: bool = True,
               retry_failed: bool = True,
               existing: str = "refuse",
+              batch_size: int = BATCH_SIZE,
               ) -> SweepReport:
     """Run every case of ``spec`` not finished yet; write per-run files and the results table.
 
@@ -118,6 +119,12 @@ def run_sweep(
         refuse it (:class:`~railmr_mj.apps.study_folder.StudyMismatch`, naming the differing
         keys), add this sweep to it (the table lists the runs of both), or move it into
         ``out/previous-<time>/`` first (:mod:`railmr_mj.apps.study_folder`).
+    batch_size : int
+        Most runs stepped together (:mod:`railmr_mj.apps.sweep_batch`, default
+        :data:`~railmr_mj.apps.sweep_batch.BATCH_SIZE`): runs of one vehicle, the analytic engine
+        and one duration are batched on each worker, with the files of single runs; a batch's
+        runs are written when it ends, so an interruption loses at most the batches in flight.
+        1: every run alone.
     """
     out = Path(out)
     _backend(dask_scheduler, workers, 1)  # a bad --workers fails before any file is written
@@ -125,13 +132,14 @@ def run_sweep(
         raise SweepError(unknown_name("existing", existing, EXISTING))
     with folder_lock(out):
         cases, table_cases = _start(spec, out, existing)  # checked by preflight there
-        return _run_locked(cases, out, workers, dask_scheduler, progress, retry_failed, table_cases, {})
+        return _run_locked(cases, out, workers, dask_scheduler, progress, retry_failed, table_cases, {},
+                           batch_size)
 
 
 def run_cases(cases: list[Case], out: str | Path, workers: int | None = None,
               dask_scheduler: str | None = None, progress: bool = True,
               retry_failed: bool = True, table_cases: list[Case] | None = None,
-              labels: Mapping[str, str] | None = None) -> SweepReport:
+              labels: Mapping[str, str] | None = None, batch_size: int = BATCH_SIZE) -> SweepReport:
     """Run the given cases not finished yet into ``out/runs/<id>/`` and write the results
     table (the engine of :func:`run_sweep`, for callers that build their own cases, such as
     ``railmr compare``); the arguments are :func:`run_sweep`'s. The table has one row per
@@ -141,27 +149,31 @@ def run_cases(cases: list[Case], out: str | Path, workers: int | None = None,
     with folder_lock(out):
         preflight(cases)
         return _run_locked(cases, Path(out), workers, dask_scheduler, progress, retry_failed,
-                           cases if table_cases is None else table_cases, labels or {})
+                           cases if table_cases is None else table_cases, labels or {}, batch_size)
 
 
 def _run_locked(cases: list[Case], out: Path, workers: int | None, dask_scheduler: str | None,
                 progress: bool, retry_failed: bool, table_cases: list[Case],
-                labels: Mapping[str, str]) -> SweepReport:
+                labels: Mapping[str, str], batch_size: int) -> SweepReport:
     start = time.perf_counter()
     (out / "runs").mkdir(parents=True, exist_ok=True)
     pending = [c for c in cases if not is_finished(out, c, retry_failed)]
     skipped = len(cases) - len(pending)
     backend, workers = _backend(dask_scheduler, workers, len(pending))
+    # Dask: at least two batches per worker of a LocalCluster's two (a remote cluster's size is
+    # not known here; its batches still spread over its workers).
+    jobs = batches(pending, batch_size, 4 if dask_scheduler is not None else workers)
     prog = _Progress(out, len(cases), skipped, progress)
     try:
         if pending:
             if dask_scheduler is not None:
-                run_dask(pending, dask_scheduler, prog.done, prog.lost)
+                run_dask(jobs, dask_scheduler, prog.done, prog.lost)
             elif workers == 1:
-                for c in pending:
-                    prog.done(c, execute_case(c.to_dict()))
+                for job in jobs:
+                    for c, outcome in zip(job, execute_cases([c.to_dict() for c in job])):
+                        prog.done(c, outcome)
             else:
-                run_pool(pending, workers, prog.done, prog.lost)
+                run_pool(jobs, workers, prog.done, prog.lost)
     finally:
         prog.bar.close()
         table = [table_row(c, run_folder(out, c), out, labels.get(c.run_id)) for c in table_cases]

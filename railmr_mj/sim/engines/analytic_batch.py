@@ -48,7 +48,7 @@ from railmr_mj.sim.engines.analytic import (
 )
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
-__all__ = ["run_batch", "batchable", "batch_refusal", "BatchError"]
+__all__ = ["run_batch", "batchable", "batch_refusal", "batch_mismatch", "BatchError"]
 
 
 class BatchError(ValueError):
@@ -66,6 +66,8 @@ def batch_refusal(sc: Scenario) -> str | None:
     (or none), or a controller whose compiled law the single run steps inside its compiled loop
     (``ControlPort.compiled_loop``) — the velocity laws and the steady-estimator LQG family.
     """
+    if sc.model != "vertical":
+        return f"model {sc.model!r}: the batch builds the vertical vehicle's matrices"
     dev = sc.make_device()
     if dev.kernel == KERNEL_PYTHON:
         return f"device {dev.name!r} is stepped in Python (Device.advance)"
@@ -92,6 +94,15 @@ def batchable(sc: Scenario) -> bool:
     return batch_refusal(sc) is None
 
 
+def batch_mismatch(a: Scenario, b: Scenario) -> str | None:
+    """The first field batched runs share in which ``a`` and ``b`` differ (None: they may batch
+    together, each if :func:`batch_refusal` allows it)."""
+    for name in _SHARED:
+        if getattr(a, name) != getattr(b, name):
+            return name
+    return None
+
+
 def _check(scenarios: Sequence[Scenario]) -> None:
     if not scenarios:
         raise BatchError("run_batch needs at least one scenario")
@@ -101,10 +112,10 @@ def _check(scenarios: Sequence[Scenario]) -> None:
         why = batch_refusal(sc)
         if why is not None:
             raise BatchError(f"scenario {i} ({sc.name or sc.mode}) cannot batch: {why}")
-        for name in _SHARED:
-            if getattr(sc, name) != getattr(first, name):
-                raise BatchError(f"scenario {i} differs from scenario 0 in {name}: batched runs "
-                                 "share the vehicle and the numerics")
+        name = batch_mismatch(first, sc)
+        if name is not None:
+            raise BatchError(f"scenario {i} differs from scenario 0 in {name}: batched runs "
+                             "share the vehicle and the numerics")
         if sc.controller is not None:
             j = owners.setdefault(id(sc.controller), i)
             if j != i:
@@ -132,12 +143,17 @@ def _run_threads(calls, threads: int) -> list:
         return list(pool.map(lambda c: c(), calls))
 
 
-def run_batch(scenarios: Sequence[Scenario]) -> list[Result]:
+def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Result | None]:
     """Simulate scenarios of one vehicle together (module docstring); Results in input order.
 
     Fixed-voltage and controlled runs may be mixed. Wall times are the batch's share per run
-    (total / number of runs).
+    (total / number of runs). A run that diverges or meets a non-finite input raises
+    (``failed="raise"``, SimulationDiverged or ValueError) or, with ``failed="none"``, has None
+    in place of its Result while the others finish (a sweep then runs it alone, for the single
+    run's own error).
     """
+    if failed not in ("raise", "none"):
+        raise ValueError(f"failed must be 'raise' or 'none', got {failed!r}")
     start = time.perf_counter()
     _check(scenarios)
     sc0 = scenarios[0]
@@ -192,11 +208,11 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[Result]:
     controlled = list(ports)
     for i, (b, nonfinite) in zip(controlled, _run_threads([call(i) for i in controlled],
                                                           numba.get_num_threads())):
-        if nonfinite >= 0:
+        if nonfinite >= 0 and failed == "raise":
             raise ValueError(f"batched run {i}: {input_error(float(t[nonfinite]))}")
-        bad[i] = b
+        bad[i] = 0 if nonfinite >= 0 else b
     for i, k in enumerate(bad):
-        if k >= 0:
+        if k >= 0 and failed == "raise":
             raise SimulationDiverged(float(t[k]), X[i, k].copy(), f"batched run {i}: check the track "
                                      "level and parameters")
     for dev, st in zip(devices, states):
@@ -204,6 +220,9 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[Result]:
     wall = (time.perf_counter() - start) / n
     results = []
     for i, sc in enumerate(scenarios):
+        if bad[i] >= 0:  # failed="none" (module docstring of run_batch)
+            results.append(None)
+            continue
         if i in ports:
             ports[i].finish()
             vc, fd = ports[i].voltage_command, ports[i].force_desired
