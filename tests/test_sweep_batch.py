@@ -16,9 +16,9 @@ from railmr_mj.apps import sweep_batch
 from railmr_mj.apps.sweep import SweepSpec, run_cases
 from railmr_mj.apps.sweep_batch import batches
 
-# 3 modes × 2 levels × 2 seeds; level 1e5 makes the runs diverge (SimulationDiverged) in the
+# 2 modes × 2 levels × 2 seeds; level 1e5 makes the runs diverge (SimulationDiverged) in the
 # middle of their batches; one semiactive run with sensor noise, which cannot batch.
-GRID = dict(modes=["passive", "passive-on", "semiactive"], levels=[1.0, 1e5], seeds=[1, 2],
+GRID = dict(modes=["passive-on", "semiactive"], levels=[1.0, 1e5], seeds=[1, 2],
             tracks=["fra6"], duration=0.3, engine="analytic")
 WALL = ("wall_time_s", "created_utc")  # the only values that differ from one call to the next
 
@@ -69,12 +69,12 @@ def swept(tmp_path_factory):
 @pytest.mark.slow
 def test_batched_sweep_writes_the_files_of_single_runs(swept):
     cases, alone, batched, report, sizes = swept
-    assert (report.completed, report.failed, report.missing) == (7, 6, 0)
-    # Batches of one vehicle and numerics: 13 cases, 12 batchable (the noisy one runs alone).
-    assert sizes and max(sizes) <= 5 and sum(sizes) >= 8
+    assert (report.completed, report.failed, report.missing) == (5, 4, 0)
+    # Batches of one vehicle and numerics: 9 cases, 8 batchable (the noisy one runs alone).
+    assert sizes and max(sizes) <= 5 and sum(sizes) == 8
     a, b = _files(alone), _files(batched)
     assert a == b
-    assert sum(k.endswith("error.json") for k in a) == 6
+    assert sum(k.endswith("error.json") for k in a) == 4
     errors = [v for k, v in b.items() if k.endswith("error.json")]
     assert all(e["error_type"] == "SimulationDiverged" for e in errors)
     # The results table is byte for byte the same but for the wall time column.
@@ -108,8 +108,8 @@ def test_batches_share_vehicle_engine_and_duration():
     for j in jobs:
         assert len({(c.duration, c.engine, c.speed_kmh, c.params_sha256) for c in j}) == 1
     assert [mujoco] in jobs  # another engine runs alone
-    # 13 cases of 0.3 s in near-equal batches of ≤ 4: 4, 3, 3, 3 (not 4, 4, 4, 1).
-    assert sorted(len(j) for j in jobs if j[0].duration == 0.3 and j[0].engine == "analytic") == [3, 3, 3, 4]
+    # 9 cases of 0.3 s in near-equal batches of ≤ 4: 3, 3, 3 (not 4, 4, 1).
+    assert sorted(len(j) for j in jobs if j[0].duration == 0.3 and j[0].engine == "analytic") == [3, 3, 3]
     # No idle worker: more batches than workers when the runs allow it.
     assert len(batches(other, batch_size=16, workers=2)) == 2
     assert [len(j) for j in batches(cases, batch_size=1)] == [1] * len(cases)

@@ -18,6 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from railmr_mj.model.params import Params
+from railmr_mj.sim.engines.analytic_batch import batchable, run_batch
 from railmr_mj.sim.runspec import RunSpec
 from railmr_mj.sim.simulate import simulate
 
@@ -45,13 +46,16 @@ class PassiveBest:
 
 def _wb_rms(base: RunSpec, params: Params, csz: float, seeds: Sequence[int]) -> float:
     p = params.replace("vehicle", csz=csz)
-    values = []
-    for seed in seeds:
-        spec = RunSpec(mode="passive", track=base.track, level=base.level, speed_kmh=None,
-                       seed=seed, duration=base.duration, engine="analytic", dt=base.dt,
-                       settle=base.settle, wheelset_input=base.wheelset_input)
-        res = simulate(spec.scenario(p), engine="analytic")
-        values.append(res.metrics(spec.t_start)[CRITERION])
+    specs = [RunSpec(mode="passive", track=base.track, level=base.level, speed_kmh=None,
+                     seed=seed, duration=base.duration, engine="analytic", dt=base.dt,
+                     settle=base.settle, wheelset_input=base.wheelset_input) for seed in seeds]
+    scenarios = [spec.scenario(p) for spec in specs]
+    # The seeds of a candidate in one batch (bit for bit the single runs, tests/test_batch.py).
+    if len(scenarios) > 1 and all(batchable(sc) for sc in scenarios):
+        results = run_batch(scenarios)
+    else:
+        results = [simulate(sc, engine="analytic") for sc in scenarios]
+    values = [res.metrics(spec.t_start)[CRITERION] for spec, res in zip(specs, results)]
     return float(np.mean(values))
 
 
