@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_batch.py
 	$(VENV)/bin/python benchmarks/bench_profile.py
 	$(VENV)/bin/python benchmarks/bench_sweep.py
+	$(VENV)/bin/python benchmarks/bench_compare.py
 	$(VENV)/bin/python benchmarks/bench_reproduce.py
 	$(VENV)/bin/python benchmarks/bench_damper_fit.py
 

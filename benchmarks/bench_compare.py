@@ -22,7 +22,6 @@ and its runs alone (``run_cases``). Prints the figures; asserts nothing.
 from __future__ import annotations
 
 import argparse
-import functools
 import inspect
 import statistics
 import tempfile

@@ -1,5 +1,5 @@
 """A sweep's batches (railmr_mj.apps.sweep_batch): the same files as runs one by one, failures
-alone, resume (analytic engine, 0.3 s runs, in-process)."""
+alone, resume (analytic engine, 0.3 s runs, in-process); the per-process design memo."""
 
 from __future__ import annotations
 
@@ -10,8 +10,10 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from controllers.design_memo import memoized
 from railmr_mj.apps import sweep_batch
 from railmr_mj.apps.sweep import SweepSpec, run_cases
 from railmr_mj.apps.sweep_batch import batches
@@ -115,3 +117,24 @@ def test_batches_share_vehicle_engine_and_duration():
     assert [len(j) for j in batches(cases, batch_size=1)] == [1] * len(cases)
     with pytest.raises(ValueError, match="batch_size"):
         batches(cases, batch_size=0)
+
+
+def test_design_memo_returns_fresh_copies_of_the_first_result():
+    """Runs of one design share its gains (controllers/design_memo.py): equal calls, equal bits,
+    and a caller that writes into its gain does not change the next one's."""
+    calls = []
+
+    @memoized
+    def gain(a, scale=1.0):
+        calls.append(1)
+        return a * scale, (a + 1.0,)
+
+    a = np.arange(4.0)
+    k1, (m1,) = gain(a, scale=2.0)
+    k1[:] = -1.0
+    m1[:] = -1.0
+    k2, (m2,) = gain(a.copy(), scale=2.0)
+    assert len(calls) == 1 and np.array_equal(k2, a * 2.0) and np.array_equal(m2, a + 1.0)
+    gain(a, scale=3.0)
+    gain(a.astype(np.float32), scale=2.0)  # another dtype, another key
+    assert len(calls) == 3
