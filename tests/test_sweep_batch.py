@@ -15,7 +15,7 @@ import pytest
 
 from controllers.design_memo import memoized
 from railmr_mj.apps import sweep_batch
-from railmr_mj.apps.sweep import SweepSpec, run_cases
+from railmr_mj.apps.sweep import SweepError, SweepSpec, run_cases
 from railmr_mj.apps.sweep_batch import batches
 
 # 2 modes × 2 levels × 2 seeds; level 1e5 makes the runs diverge (SimulationDiverged) in the
@@ -100,7 +100,7 @@ def test_batched_sweep_resumes_after_lost_runs(swept, tmp_path):
     assert _files(out) == _files(alone)
 
 
-def test_batches_share_vehicle_engine_and_duration():
+def test_batches_share_vehicle_engine_and_duration(tmp_path):
     cases = _cases()
     other = [dataclasses.replace(c, duration=0.4) for c in cases[:3]]
     mujoco = dataclasses.replace(cases[0], engine="mujoco")
@@ -117,6 +117,9 @@ def test_batches_share_vehicle_engine_and_duration():
     assert [len(j) for j in batches(cases, batch_size=1)] == [1] * len(cases)
     with pytest.raises(ValueError, match="batch_size"):
         batches(cases, batch_size=0)
+    with pytest.raises(SweepError, match="batch_size"):
+        run_cases(cases, tmp_path / "never-written", batch_size=0)
+    assert not (tmp_path / "never-written").exists()
 
 
 def test_design_memo_returns_fresh_copies_of_the_first_result():

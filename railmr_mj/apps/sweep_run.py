@@ -128,6 +128,7 @@ def run_sweep(
     """
     out = Path(out)
     _backend(dask_scheduler, workers, 1)  # a bad --workers fails before any file is written
+    _check_batch_size(batch_size)
     if existing not in EXISTING:
         raise SweepError(unknown_name("existing", existing, EXISTING))
     with folder_lock(out):
@@ -146,6 +147,7 @@ def run_cases(cases: list[Case], out: str | Path, workers: int | None = None,
     case of ``table_cases`` (default ``cases``); ``labels`` maps run ids to the label of their
     table row's mode column (default the case's registered mode). The folder is locked for the call
     (:mod:`railmr_mj.apps.folder_lock`) and every case is checked before the first run."""
+    _check_batch_size(batch_size)
     with folder_lock(out):
         preflight(cases)
         return _run_locked(cases, Path(out), workers, dask_scheduler, progress, retry_failed,
@@ -185,6 +187,12 @@ def _run_locked(cases: list[Case], out: Path, workers: int | None, dask_schedule
                        completed=prog.counts["ok"], failed=prog.counts["failed"], missing=missing,
                        results_csv=csv_path, results_parquet=pq_path,
                        wall_time=time.perf_counter() - start, rows=rows)
+
+
+def _check_batch_size(batch_size: int) -> None:
+    """A batch size below 1 fails before any file is written."""
+    if not (isinstance(batch_size, int) and batch_size >= 1):
+        raise SweepError(f"batch_size must be a whole number ≥ 1, got {batch_size!r}")
 
 
 def _group_key(c: Case) -> tuple:
