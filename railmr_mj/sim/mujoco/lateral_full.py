@@ -65,11 +65,10 @@ def maxwell_forces(model: mujoco.MjModel) -> Iterator[np.ndarray]:
     every ``mj_forward`` and RK4 stage. Installs a process-global ``mjcb_act_dyn``; another
     model goes to the callback installed before (none: ḟ = 0). Yields the actuator ids."""
     ids = _maxwell_ids(model)
-    address = model._address
     previous = mujoco.get_mjcb_act_dyn()
 
     def act_dyn(m: mujoco.MjModel, d: mujoco.MjData, i: int) -> float:
-        if m._address != address:
+        if m is not model:
             return previous(m, d, i) if previous is not None else 0.0
         k, c = m.actuator_dynprm[i, 0], m.actuator_dynprm[i, 1]
         return k * d.actuator_velocity[i] - (k / c) * d.act[m.actuator_actadr[i]]
@@ -86,9 +85,35 @@ def rolling(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], speed: f
             rails: np.ndarray | None = None, track: TrackInput | None = None) -> Iterator[None]:
     """Both callbacks of the full vehicle: creep forces at ``speed`` (m/s; ``rails`` or a time
     run's ``track`` as in :func:`~railmr_mj.sim.mujoco.wheel_rail.creep_forces`) and the yaw
-    dampers' dynamics."""
-    with creep_forces(model, contacts, speed, rails, track), maxwell_forces(model):
-        yield
+    dampers' dynamics.
+
+    One compiled passive callback does both where it can (the rails an array or sampled): the
+    yaw dampers' actuators get integrator dynamics (ḟ = ctrl) for the block and the callback,
+    which MuJoCo calls after the actuator velocities and before the actuator dynamics in every
+    ``mj_forward`` and RK4 stage, sets their ``ctrl`` to k·δ̇ − (k/c)·f, the arithmetic of
+    :func:`maxwell_forces`, so ḟ is the same number without a Python call per actuator.
+    MuJoCo's own dynamics types cannot express it: ḟ of each (integrator, filter, muscle) is a
+    function of ctrl and f only, and δ̇ is the state's. Outside the block the model is as it
+    was (user dynamics, no callback: ḟ = 0)."""
+    ids = _maxwell_ids(model)
+    compiled = (track is None or all(isinstance(getattr(track, a, None), np.ndarray)
+                                     for a in ("y", "slope", "creep"))) \
+        and (rails is None or (isinstance(rails, np.ndarray) and rails.dtype == np.float64
+                               and rails.flags.c_contiguous)) \
+        and not np.any(model.actuator_ctrllimited[ids])
+    if not compiled:
+        with creep_forces(model, contacts, speed, rails, track), maxwell_forces(model):
+            yield
+        return
+    yaw = np.array([(i, model.actuator_actadr[i], model.actuator_dynprm[i, 0],
+                     model.actuator_dynprm[i, 1]) for i in ids], dtype=float).reshape(len(ids), 4)
+    saved = model.actuator_dyntype[ids].copy()
+    model.actuator_dyntype[ids] = int(mujoco.mjtDyn.mjDYN_INTEGRATOR)
+    try:
+        with creep_forces(model, contacts, speed, rails, track, yaw=yaw):
+            yield
+    finally:
+        model.actuator_dyntype[ids] = saved
 
 
 class MaxwellBlocks(NamedTuple):

@@ -62,6 +62,7 @@ from typing import Iterator, NamedTuple, Protocol, Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from railmr_mj.model.second_order import SecondOrderSystem
 from railmr_mj.model.wheel_rail import WheelRailContact
@@ -70,7 +71,7 @@ from railmr_mj.sim.mujoco.linearize import free_matrices
 
 __all__ = ["LEFT", "RIGHT", "WheelsetContact", "BoundContact", "WheelForces", "add_contact_sites",
            "bind", "wheel_forces", "apply_contact_forces", "TrackInput", "creep_forces",
-           "rolling_system"]
+           "rolling_system", "CompiledContacts", "compile_contacts", "contact_kernel"]
 
 LEFT, RIGHT = +1.0, -1.0  # s of the module docstring: the left wheel is at +b0
 
@@ -215,10 +216,193 @@ class TrackInput(Protocol):
         """The contacts' lateral forces (N) of the evaluation at ``time`` (s)."""
 
 
+class CompiledContacts(NamedTuple):
+    """The bound contacts as arrays for :func:`contact_kernel` (built once by :func:`compile_contacts`).
+
+    Attributes
+    ----------
+    coef : np.ndarray
+        (c, 9) per contact: λe, r0, b0, N (per wheel), f11, f22, f23, f33, k_gψ (SI).
+    sites : np.ndarray
+        (c, 2) the left and right contact sites.
+    bodies : np.ndarray
+        (c,) the wheelset body.
+    roots : np.ndarray
+        (c,) ``body_rootid`` of that body (``subtree_com`` of the Jacobians and velocities).
+    chains : np.ndarray
+        (c, nv) the DOFs moving that body, in ``mj_jac``'s order (last DOF to the root).
+    chain_len : np.ndarray
+        (c,) entries of ``chains`` in use.
+    """
+
+    coef: np.ndarray
+    sites: np.ndarray
+    bodies: np.ndarray
+    roots: np.ndarray
+    chains: np.ndarray
+    chain_len: np.ndarray
+
+
+def compile_contacts(model: mujoco.MjModel, bound: Sequence[BoundContact]) -> CompiledContacts:
+    """:class:`CompiledContacts` of ``bound`` on ``model``: each body's DOF chain as ``mj_jac``
+    walks it (the first ancestor with DOFs, its last DOF, then ``dof_parentid``)."""
+    nc = len(bound)
+    coef = np.zeros((nc, 9))
+    chains = np.full((nc, model.nv), -1, dtype=np.int64)
+    chain_len = np.zeros(nc, dtype=np.int64)
+    for i, b in enumerate(bound):
+        c = b.contact
+        normal = c.lateral_gravitational_stiffness * c.semi_gauge / (2.0 * c.conicity)
+        coef[i] = (c.conicity, c.rolling_radius, c.semi_gauge, normal, c.f11, c.f22, c.f23, c.f33,
+                   c.gravitational_yaw_stiffness)
+        body = b.body
+        while body and not model.body_dofnum[body]:
+            body = int(model.body_parentid[body])
+        dof = int(model.body_dofadr[body] + model.body_dofnum[body] - 1) if body else -1
+        while dof >= 0:
+            chains[i, chain_len[i]] = dof
+            chain_len[i] += 1
+            dof = int(model.dof_parentid[dof])
+    bodies = np.array([b.body for b in bound], dtype=np.int64)
+    return CompiledContacts(coef, np.array([b.sites for b in bound], dtype=np.int64).reshape(nc, 2),
+                            bodies, np.array([model.body_rootid[b] for b in bodies], dtype=np.int64),
+                            chains, chain_len)
+
+
+@njit(cache=True)
+def _apply_ft(target, cdof, com, point, chain, length, force, torque):  # pragma: no cover
+    """``mj_applyFT`` of ``force`` and ``torque`` at ``point`` on a body whose DOF chain is
+    ``chain[:length]``: MuJoCo's own arithmetic (``mj_jac``: jacp = cdof_lin + cdof_ang × (p −
+    com), jacr = cdof_ang; ``mju_mulMatTVec`` from zero, skipping zero components; the force's
+    then the torque's part added to the target), so the sums are MuJoCo's bit for bit. The
+    DOFs off the chain get MuJoCo's zeros, which change nothing."""
+    o0, o1, o2 = point[0] - com[0], point[1] - com[1], point[2] - com[2]
+    for j in range(length):
+        i = chain[j]
+        a0, a1, a2 = cdof[i, 0], cdof[i, 1], cdof[i, 2]
+        p0 = cdof[i, 3] + (a1 * o2 - a2 * o1)
+        p1 = cdof[i, 4] + (a2 * o0 - a0 * o2)
+        p2 = cdof[i, 5] + (a0 * o1 - a1 * o0)
+        q = 0.0
+        if force[0] != 0.0:
+            q += p0 * force[0]
+        if force[1] != 0.0:
+            q += p1 * force[1]
+        if force[2] != 0.0:
+            q += p2 * force[2]
+        target[i] += q
+        r = 0.0
+        if torque[0] != 0.0:
+            r += a0 * torque[0]
+        if torque[1] != 0.0:
+            r += a1 * torque[1]
+        if torque[2] != 0.0:
+            r += a2 * torque[2]
+        target[i] += r
+
+
+@njit(cache=True)
+def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com, cdof, coef, sites,
+                   bodies, roots, chains, chain_len, y, slope, dt, record, yaw, ctrl, act,
+                   actuator_velocity):  # pragma: no cover
+    """Every contact's wheel forces (:func:`wheel_forces`, the same operations in the same
+    order) added to ``target`` as :func:`apply_contact_forces` adds them, in one compiled call.
+
+    The rails at ``time`` (s): ``y`` (K, c, 2) samples every ``dt`` (s), linear between them
+    with ``slope`` (K − 1, c, 2), as ``full_run.LateralTrack.rails``; K = 1: ``y[0]`` held.
+    ``record`` (K, c): each contact's lateral force at the evaluations on the sample times (as
+    ``LateralTrack.record``; no rows: none kept). ``yaw`` (a, 4): actuator id, act address, k,
+    c of the yaw dampers whose ḟ = k·δ̇ − (k/c)·f goes into ``ctrl`` (integrator dynamics,
+    ``lateral_full.rolling``); no rows: none."""
+    last = y.shape[0] - 1
+    if last == 0:
+        rails = y[0]
+    else:
+        s = time / dt
+        k = min(max(int(s), 0), last - 1)
+        rails = y[k] + (s - k) * slope[k]
+    nc = coef.shape[0]
+    lateral = np.zeros(nc)
+    force = np.empty(3)
+    torque = np.empty(3)
+    frames = np.empty((2, 7))  # per wheel: ω (3), v (3), Δ
+    for i in range(nc):
+        lam, r0, b0, normal = coef[i, 0], coef[i, 1], coef[i, 2], coef[i, 3]
+        f11, f22, f23, f33 = coef[i, 4], coef[i, 5], coef[i, 6], coef[i, 7]
+        body = bodies[i]
+        com = subtree_com[roots[i]]
+        for w in range(2):
+            side = 1.0 if w == 0 else -1.0
+            sid = sites[i, w]
+            p = site_xpos[sid]
+            # mj_objectVelocity (world orientation): mju_transformSpatial of the body's cvel
+            d0, d1, d2 = p[0] - com[0], p[1] - com[1], p[2] - com[2]
+            v = cvel[body]
+            frames[w, 0], frames[w, 1], frames[w, 2] = v[0], v[1], v[2]
+            frames[w, 3] = v[3] - (d1 * v[2] - d2 * v[1])
+            frames[w, 4] = v[4] - (d2 * v[0] - d0 * v[2])
+            frames[w, 5] = v[5] - (d0 * v[1] - d1 * v[0])
+            frames[w, 6] = p[1] - (side * b0 + rails[i, w])
+        roll = lam * (frames[0, 6] + frames[1, 6]) / (2.0 * b0)
+        fy_total = 0.0
+        for w in range(2):
+            side = 1.0 if w == 0 else -1.0
+            sid = sites[i, w]
+            x = site_xmat[sid]
+            ex0, ex1, ex2 = x[0], x[3], x[6]
+            ey0, ey1, ey2 = x[1], x[4], x[7]
+            ez0, ez1, ez2 = x[2], x[5], x[8]
+            delta = frames[w, 6]
+            roll_speed = speed * (r0 + side * lam * delta) / r0
+            w0 = frames[w, 3] + speed - roll_speed * ex0
+            w1 = frames[w, 4] - roll_speed * ex1
+            w2 = frames[w, 5] - roll_speed * ex2
+            xi_x = (w0 * ex0 + w1 * ex1 + w2 * ex2) / speed
+            xi_y = (w0 * ey0 + w1 * ey1 + w2 * ey2) / speed
+            yaw_rate = frames[w, 0] * ez0 + frames[w, 1] * ez1 + frames[w, 2] * ez2
+            spin = (yaw_rate - side * lam * speed / r0) / speed
+            fx = -f11 * xi_x
+            fy = -f22 * xi_y - f23 * spin + normal * (-side * lam - roll)
+            mz = f23 * xi_y - f33 * spin
+            force[0], force[1], force[2] = fx * ex0 + fy * ey0, fx * ex1 + fy * ey1, fx * ex2 + fy * ey2
+            torque[0], torque[1], torque[2] = mz * ez0, mz * ez1, mz * ez2
+            _apply_ft(target, cdof, com, site_xpos[sid], chains[i], chain_len[i], force, torque)
+            fy_total += force[1]
+        lateral[i] = fy_total
+        k_psi = coef[i, 8]
+        if k_psi:
+            sid = sites[i, 0]
+            x = site_xmat[sid]
+            yaw_angle = math.atan2(x[3], x[0])
+            force[0], force[1], force[2] = 0.0, 0.0, 0.0
+            torque[0], torque[1], torque[2] = (k_psi * yaw_angle * x[2], k_psi * yaw_angle * x[5],
+                                               k_psi * yaw_angle * x[8])
+            _apply_ft(target, cdof, com, site_xpos[sid], chains[i], chain_len[i], force, torque)
+    if record.shape[0]:
+        s = time / dt
+        k = int(math.floor(s + 0.5))
+        if abs(s - k) < 0.25 and 0 <= k <= last:
+            record[k] = lateral
+    for j in range(yaw.shape[0]):
+        kk, cc = yaw[j, 2], yaw[j, 3]
+        ctrl[int(yaw[j, 0])] = kk * actuator_velocity[int(yaw[j, 0])] - (kk / cc) * act[int(yaw[j, 1])]
+
+
+_NO_RECORD = np.zeros((0, 0))
+_NO_YAW = np.zeros((0, 4))
+
+
+def _sampled(track: object) -> bool:
+    """A track whose rails are samples (``full_run.LateralTrack``'s ``y``, ``slope``, ``dt``,
+    ``creep``): read inside :func:`contact_kernel`, not called."""
+    return all(isinstance(getattr(track, a, None), np.ndarray) for a in ("y", "slope", "creep"))
+
+
 @contextlib.contextmanager
 def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], speed: float,
                  rails: np.ndarray | None = None,
-                 track: TrackInput | None = None) -> Iterator[tuple[BoundContact, ...]]:
+                 track: TrackInput | None = None,
+                 yaw: np.ndarray | None = None) -> Iterator[tuple[BoundContact, ...]]:
     """Within the block, MuJoCo adds the creep forces of ``contacts`` at forward speed
     ``speed`` (m/s) to ``model``'s passive forces: in ``mj_forward``, every RK4 stage of
     ``mj_step`` and ``mjd_transitionFD``.
@@ -229,6 +413,13 @@ def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], spe
     ``track`` instead gives the rails at each evaluation's own time (``data.time``, which
     MuJoCo's RK4 sets to each stage's) and is told the forces it produced: a time run's
     lateral track, linear inside a step as the analytic engine's first-order hold.
+    ``yaw`` (a, 4): actuator id, act address, k, c of actuators with integrator dynamics
+    whose ``ctrl`` the callback sets to k·δ̇ − (k/c)·f (``lateral_full.rolling``).
+
+    The forces are computed by one compiled call per evaluation (:func:`contact_kernel`: the
+    arithmetic of :func:`apply_contact_forces`, MuJoCo's ``mj_objectVelocity`` and
+    ``mj_applyFT`` included) on the numpy views of ``data``'s arrays; a ``track`` other than
+    ``full_run.LateralTrack``'s sampled rails goes through :func:`apply_contact_forces`.
 
     Installs a process-global passive callback and restores the one before it on exit; a
     different model is handed to that earlier callback (nested blocks for several models
@@ -242,13 +433,38 @@ def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], spe
                          f"got {np.shape(rails)}")
     if rails is not None and track is not None:
         raise ValueError("give the rails as an array or as a track input, not both")
-    address = model._address
     previous = mujoco.get_mjcb_passive()
+    cc = compile_contacts(model, bound)
+    yaw_rows = _NO_YAW if yaw is None else np.ascontiguousarray(yaw, dtype=float)
+    if track is not None and _sampled(track):
+        inputs = (track.y, track.slope, float(track.dt), track.creep)
+    elif track is None and isinstance(rails, np.ndarray) and rails.dtype == np.float64 \
+            and rails.flags.c_contiguous:
+        inputs = (rails[None], rails[None], 1.0, _NO_RECORD)  # a view: in-place writes are seen
+    elif track is None and rails is None:
+        zero = np.zeros((1, len(bound), 2))
+        inputs = (zero, zero, 1.0, _NO_RECORD)
+    else:
+        inputs = None  # the reference path, in Python
+    if inputs is None and yaw is not None:
+        raise ValueError("yaw dampers through ctrl need rails the compiled callback reads")
+    views: list = [None, ()]  # the data whose arrays are bound, and the arrays
+
+    def bind_data(d: mujoco.MjData) -> tuple:
+        views[0] = d
+        views[1] = (d.qfrc_passive, d.site_xpos, d.site_xmat, d.cvel, d.subtree_com, d.cdof) + \
+            cc[:] + inputs + (yaw_rows, d.ctrl, d.act, d.actuator_velocity)
+        return views[1]
 
     def passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        if m._address != address:
+        if m is not model:
             if previous is not None:
                 previous(m, d)
+        elif inputs is not None:
+            (target, xpos, xmat, cvel, com, cdof, coef, sites, bodies, roots, chains, length, y,
+             slope, dt, record, yw, ctrl, act, vel) = views[1] if d is views[0] else bind_data(d)
+            contact_kernel(d.time, speed, target, xpos, xmat, cvel, com, cdof, coef, sites, bodies,
+                           roots, chains, length, y, slope, dt, record, yw, ctrl, act, vel)
         elif track is None:
             apply_contact_forces(m, d, bound, speed, d.qfrc_passive, rails)
         else:
