@@ -17,9 +17,11 @@ About 0.1 ms of CPU per step: a 10 s run at dt = 5e-4 s in about 2 s.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from controllers.lateral_laws import (
     FIXED,
@@ -191,6 +193,61 @@ def _law(setup: LateralSetup, lp: LateralPlant, ss: StateSpace, lateral_rows: np
     return LateralVelocityLaw(e, lp.kin, setup.lateral.devices, vmax, d.c1a, d.c1b, LATERAL_CONTROL_DT)
 
 
+@njit(cache=True)
+def lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S, vertical, lateral, held, trace,
+                    dt):  # pragma: no cover
+    """Steps k0 → k1 of :func:`run_devices` in place with the commands held; return the first
+    bad step index (its state in X), or −1.
+
+    Per step: x⁺ = [Φ Γu Γw0 Γw1]·[x; u; w_k; w_(k+1) − w_k] (one product, as before), the
+    lateral devices' δ, δ̇ = J·q, J·q̇; the vertical device (``vertical`` = kernel, state,
+    params, command, sub-steps, rest force; ``KERNEL_NONE``: none here) and each group of
+    ``GROUP`` lateral devices (``lateral`` = kernels, states, params, sub-steps, rest forces;
+    ``held`` their commands) advanced over the step, their forces at its end into U, Uf and
+    ``trace`` = (force, filtered voltage, δ, δ̇)."""
+    vkind, vst, vpk, vcmd, vnsub, vf_rest = vertical
+    lkind, lst, lpk, lnsub, lf_rest = lateral
+    force, volt, delta, rate = trace
+    n = S.shape[1]
+    nx, nu, m, nw = X.shape[1], U.shape[1], force.shape[1], W.shape[1]
+    xn = np.empty(nx)
+    dv = np.empty((4, S.shape[0]))
+    dl = np.empty((4, GROUP))
+    for k in range(k0, k1):
+        x = X[k]
+        z[:nx] = x
+        z[nx:nx + nu] = U[k]
+        z[nx + nu:nx + nu + m] = force[k]
+        base = nx + nu + m
+        for i in range(nw):
+            z[base + i] = W[k, i]
+            z[base + nw + i] = W[k + 1, i] - W[k, i]
+        np.dot(big, z, xn)
+        X[k + 1] = xn
+        for i in range(nx):
+            if not abs(xn[i]) < limits[i]:  # also catches NaN
+                return k + 1
+        np.dot(J, X[k + 1, :n], delta[k + 1])
+        np.dot(J, X[k + 1, n:2 * n], rate[k + 1])
+        if vkind != KERNEL_NONE:
+            np.dot(S, X[k, :n], dv[0])
+            np.dot(S, X[k, n:2 * n], dv[1])
+            np.dot(S, X[k + 1, :n], dv[2])
+            np.dot(S, X[k + 1, n:2 * n], dv[3])
+            kernel_advance(vkind, vst, vpk, dv[0], dv[1], dv[2], dv[3], vcmd, dt, vnsub)
+            kernel_force(vkind, vst, vpk, dv[2], dv[3], vcmd, vf_rest, U[k + 1], Uf[k + 1])
+        for g in range(lkind.shape[0]):
+            a = GROUP * g
+            for i in range(GROUP):
+                dl[0, i], dl[1, i] = delta[k, a + i], rate[k, a + i]
+                dl[2, i], dl[3, i] = delta[k + 1, a + i], rate[k + 1, a + i]
+            c = held[a:a + GROUP]
+            kernel_advance(lkind[g], lst[g], lpk[g], dl[0], dl[1], dl[2], dl[3], c, dt, lnsub[g])
+            kernel_force(lkind[g], lst[g], lpk[g], dl[2], dl[3], c, lf_rest[g],
+                         force[k + 1, a:a + GROUP], volt[k + 1, a:a + GROUP])
+    return -1
+
+
 def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSpace, disc: tuple,
                 lateral_rows: np.ndarray, vertical: tuple, t: np.ndarray, X: np.ndarray,
                 U: np.ndarray, Uf: np.ndarray, W: np.ndarray) -> LateralTrace:
@@ -238,50 +295,42 @@ def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSp
     python_vertical = vdev.kernel == KERNEL_PYTHON
     compiled_vertical = vdev.kernel not in (KERNEL_NONE, KERNEL_PYTHON)
     limits = np.r_[np.full(n, POSITION_LIMIT), np.full(X.shape[1] - n, RATE_LIMIT)]
-    nw = W.shape[1]
     z = np.empty(big.shape[1])
-    nx = X.shape[1]
-    for k in range(T):
-        x = X[k]
-        u_all = np.concatenate([U[k], force[k]])
-        if port.due(k):
+    lateral_devices = (np.array([d.kernel for d in devs], dtype=np.int64), tuple(d.state for d in devs),
+                       tuple(d.params for d in devs), np.array([d.nsub for d in devs], dtype=np.int64),
+                       np.array([d.f_rest for d in devs], dtype=float))
+    held = np.empty(m)  # the lateral devices' command as they take it (saturated)
+    # The Python work (the vertical and the lateral law) happens at control steps only; between
+    # them the steps run compiled (lateral_segment), one at a time for a Python vertical device.
+    period = 1 if python_vertical else (port.every if law is None else math.gcd(port.every, every))
+    for k0 in range(0, T, period):
+        k1 = min(k0 + period, T)
+        x = X[k0]
+        if port.due(k0):
             xc = out.Sx @ x
-            port.update(k, float(t[k]), out.Co @ x + out.D @ U[k] + out.H @ W[k], U[k], xc)
-        if law is not None and k % every == 0:
+            port.update(k0, float(t[k0]), out.Co @ x + out.D @ U[k0] + out.H @ W[k0], U[k0], xc)
+        if law is not None and k0 % every == 0:
             if isinstance(law, LateralIdealLaw):
                 cmd = law.step(x)
             else:
-                acc = mcoef[0] @ x + mcoef[1] @ u_all + mcoef[2] @ W[k]
-                cmd = (law.step(acc, u_all, force[k]) if isinstance(law, LateralClippedOptimal)
+                u_all = np.concatenate([U[k0], force[k0]])
+                acc = mcoef[0] @ x + mcoef[1] @ u_all + mcoef[2] @ W[k0]
+                cmd = (law.step(acc, u_all, force[k0]) if isinstance(law, LateralClippedOptimal)
                        else law.step(acc))
-        command[k] = cmd
-        z[:nx] = x
-        z[nx:nx + u_all.size] = u_all
-        z[nx + u_all.size:nx + u_all.size + nw] = W[k]
-        z[nx + u_all.size + nw:] = W[k + 1] - W[k]
-        xn = big @ z
-        if not np.all(np.abs(xn) < limits):  # also catches NaN
-            raise SimulationDiverged(float(t[k + 1]), xn.copy(), "check the track level and parameters")
-        X[k + 1] = xn
-        delta[k + 1], rate[k + 1] = J @ xn[:n], J @ xn[n:2 * n]
-        if compiled_vertical:
-            d0, d1 = S @ x[:n], S @ xn[:n]
-            r0, r1 = S @ x[n:2 * n], S @ xn[n:2 * n]
-            kernel_advance(vdev.kernel, vdev.state, vdev.params, d0, r0, d1, r1, port.command, dt,
-                           vdev.nsub)
-            kernel_force(vdev.kernel, vdev.state, vdev.params, d1, r1, port.command, vdev.f_rest,
-                         U[k + 1], Uf[k + 1])
-        elif python_vertical:
-            U[k + 1] = vdev.advance(S @ x[:n], S @ x[n:2 * n], S @ xn[:n], S @ xn[n:2 * n],
-                                    port.command, dt)
+        command[k0:k1] = cmd
         for g, dev in enumerate(devs):
             sl = slice(GROUP * g, GROUP * (g + 1))
             c = np.ascontiguousarray(cmd[sl])
-            if setup.device == "spencer-mr":
-                c = dev.saturate(c)
-            kernel_advance(dev.kernel, dev.state, dev.params, delta[k, sl].copy(), rate[k, sl].copy(),
-                           delta[k + 1, sl].copy(), rate[k + 1, sl].copy(), c, dt, dev.nsub)
-            kernel_force(dev.kernel, dev.state, dev.params, delta[k + 1, sl].copy(),
-                         rate[k + 1, sl].copy(), c, dev.f_rest, force[k + 1, sl], volt[k + 1, sl])
+            held[sl] = dev.saturate(c) if setup.device == "spencer-mr" else c
+        bad = lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S,
+                              (vdev.kernel if compiled_vertical else KERNEL_NONE, vdev.state,
+                               vdev.params, port.command, vdev.nsub, vdev.f_rest),
+                              lateral_devices, held, (force, volt, delta, rate), dt)
+        if bad >= 0:
+            raise SimulationDiverged(float(t[bad]), X[bad].copy(), "check the track level and parameters")
+        if python_vertical:
+            xn = X[k1]
+            U[k1] = vdev.advance(S @ x[:n], S @ x[n:2 * n], S @ xn[:n], S @ xn[n:2 * n],
+                                 port.command, dt)
     command[T] = cmd
     return LateralTrace(lp.names, force, rate, delta, command, setup.entry.name, setup.device)

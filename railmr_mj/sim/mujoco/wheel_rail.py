@@ -448,23 +448,22 @@ def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], spe
         inputs = None  # the reference path, in Python
     if inputs is None and yaw is not None:
         raise ValueError("yaw dampers through ctrl need rails the compiled callback reads")
-    views: list = [None, ()]  # the data whose arrays are bound, and the arrays
+    # The arrays of the data the callback last saw (the engine's one data for a whole run):
+    # the callback passes them on as one prepared tuple, its only work per evaluation.
+    bound_data: list = [None, ()]
 
-    def bind_data(d: mujoco.MjData) -> tuple:
-        views[0] = d
-        views[1] = (d.qfrc_passive, d.site_xpos, d.site_xmat, d.cvel, d.subtree_com, d.cdof) + \
-            cc[:] + inputs + (yaw_rows, d.ctrl, d.act, d.actuator_velocity)
-        return views[1]
+    def rebind(d: mujoco.MjData) -> tuple:
+        bound_data[0] = d
+        bound_data[1] = (speed, d.qfrc_passive, d.site_xpos, d.site_xmat, d.cvel, d.subtree_com,
+                         d.cdof) + cc[:] + inputs + (yaw_rows, d.ctrl, d.act, d.actuator_velocity)
+        return bound_data[1]
 
     def passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         if m is not model:
             if previous is not None:
                 previous(m, d)
         elif inputs is not None:
-            (target, xpos, xmat, cvel, com, cdof, coef, sites, bodies, roots, chains, length, y,
-             slope, dt, record, yw, ctrl, act, vel) = views[1] if d is views[0] else bind_data(d)
-            contact_kernel(d.time, speed, target, xpos, xmat, cvel, com, cdof, coef, sites, bodies,
-                           roots, chains, length, y, slope, dt, record, yw, ctrl, act, vel)
+            contact_kernel(d.time, *(bound_data[1] if d is bound_data[0] else rebind(d)))
         elif track is None:
             apply_contact_forces(m, d, bound, speed, d.qfrc_passive, rails)
         else:

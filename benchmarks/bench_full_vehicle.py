@@ -1,0 +1,117 @@
+"""Speed of the full vehicle (issue 23, item 7): the analytic engine's 10 s runs against real
+time, and the MuJoCo engine against a bare ``mj_step`` of the same compiled model.
+
+Process CPU time (``time.process_time``; the machine is shared), each configuration warmed by a
+0.1 s run first, all figures of one invocation. Printed, nothing asserted. For MuJoCo, per
+step of the run's 20 000:
+
+- bare: ``mujoco.mj_step`` of the model ``full_run.prepare`` compiles, from rest, no callbacks;
+- compiled callbacks: the same inside ``lateral_full.rolling`` with the run's lateral track
+  (the compiled creep and yaw-damper callback);
+- Python callbacks: the same with the reference path (``wheel_rail.apply_contact_forces`` per
+  evaluation and ``lateral_full.maxwell_forces``' per-actuator ``mjcb_act_dyn``), what the
+  engine ran before the compiled callback;
+- engine: ``railmr run --model full --engine mujoco`` (the whole run, its setup included).
+
+Run: ``.venv/bin/python benchmarks/bench_full_vehicle.py [--duration 10] [--modes passive,passive-on]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import time
+
+from railmr_mj import numba_cache
+
+numba_cache.configure()  # before the modules with kernels are imported (railmr_mj/numba_cache.py)
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from railmr_mj.sim.engines.mujoco import INTEGRATORS  # noqa: E402
+from railmr_mj.sim.mujoco import full_run, lateral_full, wheel_rail  # noqa: E402
+from railmr_mj.sim.runspec import RunSpec  # noqa: E402
+from railmr_mj.sim.simulate import simulate  # noqa: E402
+
+ANALYTIC_MODES = ("passive", "passive-on", "skyhook", "lateral-passive-on", "lateral-skyhook",
+                  "lateral-clipped-optimal")
+
+
+class PythonTrack:
+    """The run's lateral track behind its two methods only: the creep callback's Python path."""
+
+    def __init__(self, track: full_run.LateralTrack) -> None:
+        self.rails, self.record = track.rails, track.record
+
+
+def spec(mode: str, duration: float) -> RunSpec:
+    return RunSpec(model="full", mode=mode, track="fra6", duration=duration, seed=1)
+
+
+def cpu(call) -> float:
+    t0 = time.process_time()
+    call()
+    return time.process_time() - t0
+
+
+def engine_run(mode: str, duration: float, engine: str) -> float:
+    simulate(spec(mode, 0.1).scenario(), engine=engine)  # warm-up: kernels, model building
+    sc = spec(mode, duration).scenario()
+    return cpu(lambda: simulate(sc, engine=engine))
+
+
+def mj_steps(mode: str, duration: float) -> dict[str, float]:
+    """CPU s of the run's steps: bare, with the compiled callbacks, with the Python ones."""
+    sc = spec(mode, duration).scenario()
+    fr = full_run.prepare(sc, INTEGRATORS[sc.integrator])
+    m, d, n = fr.model, fr.data, sc.n_steps
+
+    def steps() -> None:
+        mujoco.mj_resetData(m, d)
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+
+    def python_callbacks():
+        stack = contextlib.ExitStack()
+        stack.enter_context(wheel_rail.creep_forces(m, fr.contacts, fr.speed, track=PythonTrack(fr.track)))
+        stack.enter_context(lateral_full.maxwell_forces(m))
+        return stack
+
+    out = {"bare": cpu(steps)}
+    with lateral_full.rolling(m, fr.contacts, fr.speed, track=fr.track):
+        mujoco.mj_step(m, d)  # the kernel's first call
+        out["compiled callbacks"] = cpu(steps)
+    with python_callbacks():
+        out["Python callbacks"] = cpu(steps)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated s per run")
+    ap.add_argument("--modes", default="passive,passive-on", help="the MuJoCo runs' modes")
+    ap.add_argument("--analytic-modes", default=",".join(ANALYTIC_MODES))
+    ap.add_argument("--skip-python", action="store_true", help="no run with the Python callbacks")
+    args = ap.parse_args()
+    T = args.duration
+    print(f"full vehicle, {T:g} s runs (fra6, seed 1, the file's speed), process CPU time")
+    print("analytic engine:")
+    for mode in args.analytic_modes.split(","):
+        c = engine_run(mode, T, "analytic")
+        print(f"  {mode:26s} {c:7.3f} s   {T / c:7.1f}x real time")
+    print("MuJoCo engine:")
+    for mode in args.modes.split(","):
+        s = mj_steps(mode, T) if not args.skip_python else None
+        e = engine_run(mode, T, "mujoco")
+        n = spec(mode, T).scenario().n_steps
+        bare = s["bare"]
+        print(f"  {mode}: engine {e:.2f} s ({T / e:.2f}x real time), {n} steps")
+        for key, value in s.items():
+            print(f"    mj_step {key:20s} {value:6.2f} s  {1e6 * value / n:6.1f} us/step  "
+                  f"{value / bare:5.2f}x bare")
+        print(f"    engine / bare mj_step  {e / bare:5.2f}x")
+
+
+if __name__ == "__main__":
+    main()
