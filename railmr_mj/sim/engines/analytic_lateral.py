@@ -47,6 +47,7 @@ from railmr_mj.sim.devices import (
     kernel_advance,
     kernel_force,
     make_device,
+    saturate_voltage,
 )
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Scenario, SimulationDiverged
 
@@ -194,22 +195,24 @@ def _law(setup: LateralSetup, lp: LateralPlant, ss: StateSpace, lateral_rows: np
 
 
 @njit(cache=True)
-def lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S, vertical, lateral, held, trace,
+def lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S, vkind, vst, vpk, vcmd, vnsub,
+                    vf_rest, lkind, lst, lpk, lnsub, lf_rest, cmd, vmax, force, volt, delta, rate,
                     dt):  # pragma: no cover
     """Steps k0 → k1 of :func:`run_devices` in place with the commands held; return the first
     bad step index (its state in X), or −1.
 
     Per step: x⁺ = [Φ Γu Γw0 Γw1]·[x; u; w_k; w_(k+1) − w_k] (one product, as before), the
-    lateral devices' δ, δ̇ = J·q, J·q̇; the vertical device (``vertical`` = kernel, state,
-    params, command, sub-steps, rest force; ``KERNEL_NONE``: none here) and each group of
-    ``GROUP`` lateral devices (``lateral`` = kernels, states, params, sub-steps, rest forces;
-    ``held`` their commands) advanced over the step, their forces at its end into U, Uf and
-    ``trace`` = (force, filtered voltage, δ, δ̇)."""
-    vkind, vst, vpk, vcmd, vnsub, vf_rest = vertical
-    lkind, lst, lpk, lnsub, lf_rest = lateral
-    force, volt, delta, rate = trace
+    lateral devices' δ, δ̇ = J·q, J·q̇; the vertical device (kernel ``vkind``, state, params,
+    command, sub-steps, rest force; ``KERNEL_NONE``: none here) and each group of ``GROUP``
+    lateral devices (kernel, state ``lst[g]``, params ``lpk[g]``, sub-steps, rest force; the
+    command ``cmd`` clipped to 0…``vmax`` V first when ``vmax`` ≥ 0, as the device's
+    ``saturate``) advanced over the step, their forces at its end into U, Uf and force, volt.
+    Plain arrays only: a tuple argument costs numba's dispatcher more than the steps."""
     n = S.shape[1]
     nx, nu, m, nw = X.shape[1], U.shape[1], force.shape[1], W.shape[1]
+    held = cmd.copy()
+    if vmax >= 0.0:
+        saturate_voltage(held, vmax)
     xn = np.empty(nx)
     dv = np.empty((4, S.shape[0]))
     dl = np.empty((4, GROUP))
@@ -296,10 +299,16 @@ def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSp
     compiled_vertical = vdev.kernel not in (KERNEL_NONE, KERNEL_PYTHON)
     limits = np.r_[np.full(n, POSITION_LIMIT), np.full(X.shape[1] - n, RATE_LIMIT)]
     z = np.empty(big.shape[1])
-    lateral_devices = (np.array([d.kernel for d in devs], dtype=np.int64), tuple(d.state for d in devs),
-                       tuple(d.params for d in devs), np.array([d.nsub for d in devs], dtype=np.int64),
-                       np.array([d.f_rest for d in devs], dtype=float))
-    held = np.empty(m)  # the lateral devices' command as they take it (saturated)
+    # The lateral devices' states and parameters stacked (the devices are one kind): copies the
+    # compiled steps advance; these Device objects are not read after the run.
+    lkind = np.array([d.kernel for d in devs], dtype=np.int64)
+    lst = np.ascontiguousarray(np.stack([d.state for d in devs]))
+    lpk = np.ascontiguousarray(np.stack([d.params for d in devs]))
+    lnsub = np.array([d.nsub for d in devs], dtype=np.int64)
+    lf_rest = np.array([d.f_rest for d in devs], dtype=float)
+    # spencer-mr takes its voltages clipped to 0…Vmax (Device.saturate), the ideal devices as given
+    clip = float(devs[0].vmax) if setup.device == "spencer-mr" and devs[0].command == "voltage" else -1.0
+    vkind = vdev.kernel if compiled_vertical else KERNEL_NONE
     # The Python work (the vertical and the lateral law) happens at control steps only; between
     # them the steps run compiled (lateral_segment), one at a time for a Python vertical device.
     period = 1 if python_vertical else (port.every if law is None else math.gcd(port.every, every))
@@ -318,14 +327,10 @@ def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSp
                 cmd = (law.step(acc, u_all, force[k0]) if isinstance(law, LateralClippedOptimal)
                        else law.step(acc))
         command[k0:k1] = cmd
-        for g, dev in enumerate(devs):
-            sl = slice(GROUP * g, GROUP * (g + 1))
-            c = np.ascontiguousarray(cmd[sl])
-            held[sl] = dev.saturate(c) if setup.device == "spencer-mr" else c
-        bad = lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S,
-                              (vdev.kernel if compiled_vertical else KERNEL_NONE, vdev.state,
-                               vdev.params, port.command, vdev.nsub, vdev.f_rest),
-                              lateral_devices, held, (force, volt, delta, rate), dt)
+        bad = lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S, vkind, vdev.state,
+                              vdev.params, port.command, vdev.nsub, vdev.f_rest, lkind, lst, lpk,
+                              lnsub, lf_rest, np.ascontiguousarray(cmd, dtype=float), clip, force,
+                              volt, delta, rate, dt)
         if bad >= 0:
             raise SimulationDiverged(float(t[bad]), X[bad].copy(), "check the track level and parameters")
         if python_vertical:
