@@ -217,39 +217,29 @@ class TrackInput(Protocol):
 
 
 class CompiledContacts(NamedTuple):
-    """The bound contacts as arrays for :func:`contact_kernel` (built once by :func:`compile_contacts`).
+    """The bound contacts as two arrays for :func:`contact_kernel` (:func:`compile_contacts`;
+    few arguments, since numba's dispatcher costs about as much per argument as a contact).
 
     Attributes
     ----------
     coef : np.ndarray
         (c, 9) per contact: λe, r0, b0, N (per wheel), f11, f22, f23, f33, k_gψ (SI).
-    sites : np.ndarray
-        (c, 2) the left and right contact sites.
-    bodies : np.ndarray
-        (c,) the wheelset body.
-    roots : np.ndarray
-        (c,) ``body_rootid`` of that body (``subtree_com`` of the Jacobians and velocities).
-    chains : np.ndarray
-        (c, nv) the DOFs moving that body, in ``mj_jac``'s order (last DOF to the root).
-    chain_len : np.ndarray
-        (c,) entries of ``chains`` in use.
+    ints : np.ndarray
+        (c, 5 + nv) per contact: the left and right contact sites, the wheelset body, its
+        ``body_rootid`` (the ``subtree_com`` of its Jacobian and velocities), the length L of
+        its DOF chain, then the chain, the DOFs moving the body in ``mj_jac``'s order (last DOF
+        to the root; L entries used).
     """
 
     coef: np.ndarray
-    sites: np.ndarray
-    bodies: np.ndarray
-    roots: np.ndarray
-    chains: np.ndarray
-    chain_len: np.ndarray
+    ints: np.ndarray
 
 
 def compile_contacts(model: mujoco.MjModel, bound: Sequence[BoundContact]) -> CompiledContacts:
     """:class:`CompiledContacts` of ``bound`` on ``model``: each body's DOF chain as ``mj_jac``
     walks it (the first ancestor with DOFs, its last DOF, then ``dof_parentid``)."""
-    nc = len(bound)
-    coef = np.zeros((nc, 9))
-    chains = np.full((nc, model.nv), -1, dtype=np.int64)
-    chain_len = np.zeros(nc, dtype=np.int64)
+    coef = np.zeros((len(bound), 9))
+    ints = np.full((len(bound), 5 + model.nv), -1, dtype=np.int64)
     for i, b in enumerate(bound):
         c = b.contact
         normal = c.lateral_gravitational_stiffness * c.semi_gauge / (2.0 * c.conicity)
@@ -259,54 +249,49 @@ def compile_contacts(model: mujoco.MjModel, bound: Sequence[BoundContact]) -> Co
         while body and not model.body_dofnum[body]:
             body = int(model.body_parentid[body])
         dof = int(model.body_dofadr[body] + model.body_dofnum[body] - 1) if body else -1
+        chain = []
         while dof >= 0:
-            chains[i, chain_len[i]] = dof
-            chain_len[i] += 1
+            chain.append(dof)
             dof = int(model.dof_parentid[dof])
-    bodies = np.array([b.body for b in bound], dtype=np.int64)
-    return CompiledContacts(coef, np.array([b.sites for b in bound], dtype=np.int64).reshape(nc, 2),
-                            bodies, np.array([model.body_rootid[b] for b in bodies], dtype=np.int64),
-                            chains, chain_len)
+        ints[i, :5] = (b.sites[0], b.sites[1], b.body, model.body_rootid[b.body], len(chain))
+        ints[i, 5:5 + len(chain)] = chain
+    return CompiledContacts(coef, ints)
 
 
 @njit(cache=True)
-def _apply_ft(target, cdof, com, point, chain, length, force, torque):  # pragma: no cover
-    """``mj_applyFT`` of ``force`` and ``torque`` at ``point`` on a body whose DOF chain is
-    ``chain[:length]``: MuJoCo's own arithmetic (``mj_jac``: jacp = cdof_lin + cdof_ang × (p −
-    com), jacr = cdof_ang; ``mju_mulMatTVec`` from zero, skipping zero components; the force's
-    then the torque's part added to the target), so the sums are MuJoCo's bit for bit. The
-    DOFs off the chain get MuJoCo's zeros, which change nothing."""
+def _apply_ft(target, cdof, com, point, chain, f0, f1, f2, t0, t1, t2):  # pragma: no cover
+    """``mj_applyFT`` of the force (f0, f1, f2) and torque (t0, t1, t2) at ``point`` on a body
+    whose DOF chain is ``chain``: MuJoCo's own arithmetic (``mj_jac``: jacp = cdof_lin +
+    cdof_ang × (p − com), jacr = cdof_ang; ``mju_mulMatTVec`` from zero, skipping zero
+    components; the force's then the torque's part added to the target), so the sums are
+    MuJoCo's bit for bit. The DOFs off the chain get MuJoCo's zeros, which change nothing."""
     o0, o1, o2 = point[0] - com[0], point[1] - com[1], point[2] - com[2]
-    for j in range(length):
-        i = chain[j]
+    for i in chain:
         a0, a1, a2 = cdof[i, 0], cdof[i, 1], cdof[i, 2]
-        p0 = cdof[i, 3] + (a1 * o2 - a2 * o1)
-        p1 = cdof[i, 4] + (a2 * o0 - a0 * o2)
-        p2 = cdof[i, 5] + (a0 * o1 - a1 * o0)
         q = 0.0
-        if force[0] != 0.0:
-            q += p0 * force[0]
-        if force[1] != 0.0:
-            q += p1 * force[1]
-        if force[2] != 0.0:
-            q += p2 * force[2]
+        if f0 != 0.0:
+            q += (cdof[i, 3] + (a1 * o2 - a2 * o1)) * f0
+        if f1 != 0.0:
+            q += (cdof[i, 4] + (a2 * o0 - a0 * o2)) * f1
+        if f2 != 0.0:
+            q += (cdof[i, 5] + (a0 * o1 - a1 * o0)) * f2
         target[i] += q
         r = 0.0
-        if torque[0] != 0.0:
-            r += a0 * torque[0]
-        if torque[1] != 0.0:
-            r += a1 * torque[1]
-        if torque[2] != 0.0:
-            r += a2 * torque[2]
+        if t0 != 0.0:
+            r += a0 * t0
+        if t1 != 0.0:
+            r += a1 * t1
+        if t2 != 0.0:
+            r += a2 * t2
         target[i] += r
 
 
 @njit(cache=True)
-def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com, cdof, coef, sites,
-                   bodies, roots, chains, chain_len, y, slope, dt, record, yaw, ctrl, act,
-                   actuator_velocity):  # pragma: no cover
+def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com, cdof, coef, ints,
+                   y, slope, dt, record, yaw, ctrl, act, actuator_velocity):  # pragma: no cover
     """Every contact's wheel forces (:func:`wheel_forces`, the same operations in the same
-    order) added to ``target`` as :func:`apply_contact_forces` adds them, in one compiled call.
+    order) added to ``target`` as :func:`apply_contact_forces` adds them, in one compiled call
+    (``coef``, ``ints``: :class:`CompiledContacts`).
 
     The rails at ``time`` (s): ``y`` (K, c, 2) samples every ``dt`` (s), linear between them
     with ``slope`` (K − 1, c, 2), as ``full_run.LateralTrack.rails``; K = 1: ``y[0]`` held.
@@ -315,26 +300,21 @@ def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com,
     c of the yaw dampers whose ḟ = k·δ̇ − (k/c)·f goes into ``ctrl`` (integrator dynamics,
     ``lateral_full.rolling``); no rows: none."""
     last = y.shape[0] - 1
-    if last == 0:
-        rails = y[0]
-    else:
-        s = time / dt
-        k = min(max(int(s), 0), last - 1)
-        rails = y[k] + (s - k) * slope[k]
-    nc = coef.shape[0]
-    lateral = np.zeros(nc)
-    force = np.empty(3)
-    torque = np.empty(3)
+    s = time / dt
+    k = 0 if last == 0 else min(max(int(s), 0), last - 1)
+    hit = int(math.floor(s + 0.5))
+    keep = record.shape[0] > 0 and abs(s - hit) < 0.25 and 0 <= hit <= last
     frames = np.empty((2, 7))  # per wheel: ω (3), v (3), Δ
-    for i in range(nc):
+    for i in range(coef.shape[0]):
         lam, r0, b0, normal = coef[i, 0], coef[i, 1], coef[i, 2], coef[i, 3]
         f11, f22, f23, f33 = coef[i, 4], coef[i, 5], coef[i, 6], coef[i, 7]
-        body = bodies[i]
-        com = subtree_com[roots[i]]
+        body = ints[i, 2]
+        com = subtree_com[ints[i, 3]]
+        chain = ints[i, 5:5 + ints[i, 4]]
         for w in range(2):
             side = 1.0 if w == 0 else -1.0
-            sid = sites[i, w]
-            p = site_xpos[sid]
+            rail = y[0, i, w] if last == 0 else y[k, i, w] + (s - k) * slope[k, i, w]
+            p = site_xpos[ints[i, w]]
             # mj_objectVelocity (world orientation): mju_transformSpatial of the body's cvel
             d0, d1, d2 = p[0] - com[0], p[1] - com[1], p[2] - com[2]
             v = cvel[body]
@@ -342,13 +322,12 @@ def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com,
             frames[w, 3] = v[3] - (d1 * v[2] - d2 * v[1])
             frames[w, 4] = v[4] - (d2 * v[0] - d0 * v[2])
             frames[w, 5] = v[5] - (d0 * v[1] - d1 * v[0])
-            frames[w, 6] = p[1] - (side * b0 + rails[i, w])
+            frames[w, 6] = p[1] - (side * b0 + rail)
         roll = lam * (frames[0, 6] + frames[1, 6]) / (2.0 * b0)
         fy_total = 0.0
         for w in range(2):
             side = 1.0 if w == 0 else -1.0
-            sid = sites[i, w]
-            x = site_xmat[sid]
+            x = site_xmat[ints[i, w]]
             ex0, ex1, ex2 = x[0], x[3], x[6]
             ey0, ey1, ey2 = x[1], x[4], x[7]
             ez0, ez1, ez2 = x[2], x[5], x[8]
@@ -364,28 +343,21 @@ def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com,
             fx = -f11 * xi_x
             fy = -f22 * xi_y - f23 * spin + normal * (-side * lam - roll)
             mz = f23 * xi_y - f33 * spin
-            force[0], force[1], force[2] = fx * ex0 + fy * ey0, fx * ex1 + fy * ey1, fx * ex2 + fy * ey2
-            torque[0], torque[1], torque[2] = mz * ez0, mz * ez1, mz * ez2
-            _apply_ft(target, cdof, com, site_xpos[sid], chains[i], chain_len[i], force, torque)
-            fy_total += force[1]
-        lateral[i] = fy_total
+            g1 = fx * ex1 + fy * ey1
+            _apply_ft(target, cdof, com, site_xpos[ints[i, w]], chain, fx * ex0 + fy * ey0, g1,
+                      fx * ex2 + fy * ey2, mz * ez0, mz * ez1, mz * ez2)
+            fy_total += g1
+        if keep:
+            record[hit, i] = fy_total
         k_psi = coef[i, 8]
         if k_psi:
-            sid = sites[i, 0]
-            x = site_xmat[sid]
+            x = site_xmat[ints[i, 0]]
             yaw_angle = math.atan2(x[3], x[0])
-            force[0], force[1], force[2] = 0.0, 0.0, 0.0
-            torque[0], torque[1], torque[2] = (k_psi * yaw_angle * x[2], k_psi * yaw_angle * x[5],
-                                               k_psi * yaw_angle * x[8])
-            _apply_ft(target, cdof, com, site_xpos[sid], chains[i], chain_len[i], force, torque)
-    if record.shape[0]:
-        s = time / dt
-        k = int(math.floor(s + 0.5))
-        if abs(s - k) < 0.25 and 0 <= k <= last:
-            record[k] = lateral
+            _apply_ft(target, cdof, com, site_xpos[ints[i, 0]], chain, 0.0, 0.0, 0.0,
+                      k_psi * yaw_angle * x[2], k_psi * yaw_angle * x[5], k_psi * yaw_angle * x[8])
     for j in range(yaw.shape[0]):
-        kk, cc = yaw[j, 2], yaw[j, 3]
-        ctrl[int(yaw[j, 0])] = kk * actuator_velocity[int(yaw[j, 0])] - (kk / cc) * act[int(yaw[j, 1])]
+        a, kk, cc = int(yaw[j, 0]), yaw[j, 2], yaw[j, 3]
+        ctrl[a] = kk * actuator_velocity[a] - (kk / cc) * act[int(yaw[j, 1])]
 
 
 _NO_RECORD = np.zeros((0, 0))
@@ -455,7 +427,7 @@ def creep_forces(model: mujoco.MjModel, contacts: Sequence[WheelsetContact], spe
     def rebind(d: mujoco.MjData) -> tuple:
         bound_data[0] = d
         bound_data[1] = (speed, d.qfrc_passive, d.site_xpos, d.site_xmat, d.cvel, d.subtree_com,
-                         d.cdof) + cc[:] + inputs + (yaw_rows, d.ctrl, d.act, d.actuator_velocity)
+                         d.cdof, cc.coef, cc.ints) + inputs + (yaw_rows, d.ctrl, d.act, d.actuator_velocity)
         return bound_data[1]
 
     def passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
