@@ -5,13 +5,16 @@ with ``mr+yaw``, the four yaw-damper positions, driven by a lateral law beside t
 The plant is the full vehicle's (``analytic.full_plant``) with csy = 0 where the devices sit and
 one input column per device: the device force U_i (N) loads q with J_iᵀU_i, δ_i = J_i·q its
 elongation (``vehicle_full.lateral_device_lines``), so q̈ gains M⁻¹JᵀU. It is stepped by the same
-exact discretization (a held force, the track linear in the step) as every analytic run, in a
-Python step loop (:func:`run_devices`): each step advances the plant, then the vertical device
-and each group of four lateral devices in their compiled kernels (``devices.kernel_advance``,
-``kernel_force``), so a force takes effect from the next step, as everywhere. The vertical law
-runs through the run's :class:`~railmr_mj.sim.control_port.ControlPort` as on the vertical
-model; the lateral law (``controllers/lateral_laws.py``) every ``LATERAL_CONTROL_DT`` in Python.
-About 0.1 ms of CPU per step: a 10 s run at dt = 5e-4 s in about 2 s.
+exact discretization (a held force, the track linear in the step) as every analytic run: each
+step advances the plant, then the vertical device and each group of four lateral devices in
+their compiled kernels (``devices.kernel_advance``, ``kernel_force``), so a force takes effect
+from the next step, as everywhere. The vertical law runs through the run's
+:class:`~railmr_mj.sim.control_port.ControlPort` as on the vertical model; the lateral law
+(``controllers/lateral_laws.py``) every ``LATERAL_CONTROL_DT`` in Python. :func:`run_devices`
+calls the laws from Python at their control steps and runs the steps between them compiled
+(:func:`lateral_segment`), as the vertical engine's loop does: a 10 s run at dt = 5e-4 s with a
+fixed voltage in about 0.1 s of CPU, with a lateral law in about 0.3 s (the laws' Python, every
+1 ms, is half of it; docs/performance.md, "Full vehicle").
 """
 
 from __future__ import annotations
@@ -52,7 +55,7 @@ from railmr_mj.sim.devices import (
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Scenario, SimulationDiverged
 
 __all__ = ["LATERAL_CONTROL_DT", "LateralSetup", "LateralPlant", "LateralTrace", "lateral_setup",
-           "lateral_plant", "run_devices"]
+           "lateral_plant", "run_devices", "lateral_segment"]
 
 LATERAL_CONTROL_DT = 1e-3  # s, the lateral laws' control step (as the vertical laws')
 GROUP = 4  # devices per compiled kernel call (the kernels' width)

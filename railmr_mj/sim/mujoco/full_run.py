@@ -18,7 +18,9 @@ controller port, its checks); this module supplies the full vehicle to it:
 - the static equilibrium under the initial rails, by Newton's method on MuJoCo's own forces
   (creep callback installed), since the full vehicle has no analytic MuJoCo matrices to solve with.
 
-Both callbacks are Python (docs/performance.md measures their cost against a bare ``mj_step``).
+The creep forces and the yaw dampers' ḟ come from one passive callback making one compiled call
+per force evaluation (``lateral_full.rolling``; docs/performance.md measures its cost against a
+bare ``mj_step``).
 """
 
 from __future__ import annotations

@@ -13,9 +13,12 @@ analytic reading) cannot be a MuJoCo body (the mass matrix would be singular).
 Two process-global callbacks make the model whole, each in a context manager that acts only on
 its model and restores what was installed before it (also after an exception):
 
-- :func:`maxwell_forces`: ``mujoco.set_mjcb_act_dyn``, the yaw dampers' ḟ;
+- :func:`maxwell_forces`: ``mujoco.set_mjcb_act_dyn``, the yaw dampers' ḟ, one Python call per
+  actuator and evaluation (the reference; the linearisation's :func:`maxwell_blocks`);
 - :func:`railmr_mj.sim.mujoco.wheel_rail.creep_forces`: the creep forces (docs/model.md §10.6);
-- :func:`rolling`: both at once.
+- :func:`rolling`: both at once, in one compiled call per evaluation where it can (the yaw
+  dampers' ḟ through ``ctrl`` under integrator dynamics for the block; bit for bit the two
+  callbacks' numbers, ``tests/test_full_vehicle_speed.py``).
 
 Outside them a compiled full vehicle has neither: no creep, and f frozen at its value.
 

@@ -35,10 +35,14 @@ integrated as MuJoCo integrates its own springs, not held over a step. That is w
 and not per-step injection: creep damping is stiff at low speed (2·f22/(V·m) ≈ 1200 1/s at
 10 m/s) and a force held over an RK4 step would make the integration first order and the
 MuJoCo linearisation blind to it. The price is a Python call per force evaluation, four per
-RK4 step: measured ≈ 70 µs per wheelset and evaluation on a loaded 2-core machine, where a bare
-``mj_step`` of the one-wheelset model took ≈ 35 µs (8× with the callback). A compiled callback
-(a C function pointer given to ``set_mjcb_passive``, which then skips the GIL) is the way to the
-full vehicle's speed target; this module is the reference it must match.
+RK4 step. :func:`wheel_forces` and :func:`apply_contact_forces` are the reference, in Python
+(≈ 70 µs per wheelset and evaluation); the callback itself makes one compiled call per
+evaluation, :func:`contact_kernel`, the same operations in the same order on the numpy views
+of ``data``'s arrays, with ``mj_objectVelocity`` and ``mj_applyFT`` written out in MuJoCo's
+own arithmetic, so its forces are the reference's bit for bit
+(``tests/test_full_vehicle_speed.py``): ≈ 5 µs per evaluation for all four wheelsets, most of
+it the Python call into the callback and numba's dispatch (docs/performance.md, "Full vehicle").
+No raw pointer is involved: the public bindings give the arrays.
 
 The callback is process-global (``mujoco.set_mjcb_passive``): :func:`creep_forces` is a
 context manager that installs it, applies forces only to the model it was given (any other
