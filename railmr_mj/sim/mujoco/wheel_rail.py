@@ -80,6 +80,7 @@ __all__ = ["LEFT", "RIGHT", "WheelsetContact", "BoundContact", "WheelForces", "a
 LEFT, RIGHT = +1.0, -1.0  # s of the module docstring: the left wheel is at +b0
 
 _SITE = int(mujoco.mjtObj.mjOBJ_SITE)
+MAX_RATE = float(mujoco.mjMAXVAL)  # N/s: the largest ctrl MuJoCo takes without resetting them all
 
 
 class BoundContact(NamedTuple):
@@ -361,7 +362,11 @@ def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com,
                       k_psi * yaw_angle * x[2], k_psi * yaw_angle * x[5], k_psi * yaw_angle * x[8])
     for j in range(yaw.shape[0]):
         a, kk, cc = int(yaw[j, 0]), yaw[j, 2], yaw[j, 3]
-        ctrl[a] = kk * actuator_velocity[a] - (kk / cc) * act[int(yaw[j, 1])]
+        rate = kk * actuator_velocity[a] - (kk / cc) * act[int(yaw[j, 1])]
+        # MuJoCo zeroes every ctrl at a non-finite or huge one (mjWARN_BADCTRL), which ḟ as user
+        # dynamics never met: a diverging run must still end at its state's check (naming the
+        # coordinate), so such a ḟ (beyond 1e10 N/s: no run that is not diverging) is bounded.
+        ctrl[a] = 0.0 if rate != rate else min(max(rate, -MAX_RATE), MAX_RATE)
 
 
 _NO_RECORD = np.zeros((0, 0))
