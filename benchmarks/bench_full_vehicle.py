@@ -27,7 +27,6 @@ from railmr_mj import numba_cache
 numba_cache.configure()  # before the modules with kernels are imported (railmr_mj/numba_cache.py)
 
 import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
 
 from railmr_mj.sim.engines.mujoco import INTEGRATORS  # noqa: E402
 from railmr_mj.sim.mujoco import full_run, lateral_full, wheel_rail  # noqa: E402
@@ -92,7 +91,6 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=10.0, help="simulated s per run")
     ap.add_argument("--modes", default="passive,passive-on", help="the MuJoCo runs' modes")
     ap.add_argument("--analytic-modes", default=",".join(ANALYTIC_MODES))
-    ap.add_argument("--skip-python", action="store_true", help="no run with the Python callbacks")
     args = ap.parse_args()
     T = args.duration
     print(f"full vehicle, {T:g} s runs (fra6, seed 1, the file's speed), process CPU time")
@@ -102,7 +100,7 @@ def main() -> None:
         print(f"  {mode:26s} {c:7.3f} s   {T / c:7.1f}x real time")
     print("MuJoCo engine:")
     for mode in args.modes.split(","):
-        s = mj_steps(mode, T) if not args.skip_python else None
+        s = mj_steps(mode, T)
         e = engine_run(mode, T, "mujoco")
         n = spec(mode, T).scenario().n_steps
         bare = s["bare"]
