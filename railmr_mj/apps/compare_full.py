@@ -182,9 +182,9 @@ def full_markdown(fs: FullSummary) -> str:
            f"(`SimulationDiverged`) is counted, left out of the means and not run again on resume "
            f"({fs.diverged} in this study). Power: mean power the vertical dampers dissipate.\n",
            "**Stability margin.** *linear V_c*: the linear critical speed of the row's lateral plane "
-           "(`railmr stability`'s bisection to 0.05 km/h over 50–1000 km/h): the passive vehicle "
-           "for the rows with passive lateral dampers (the vertical devices do not enter: the planes "
-           "do not couple on straight track), and for MR dampers at a fixed voltage each damper "
+           "(`railmr stability`'s bisection to 0.05 km/h over 50–1000 km/h) of the whole vehicle, "
+           "vertical dampers included (they enter through the car body's roll, which couples to its "
+           "lateral motion): viscous dampers as they are, and for MR dampers at a fixed voltage each damper "
            f"replaced by its energy-equivalent viscous damper on a {LINEARISATION_RATE:g} m/s, "
            f"{LINEARISATION_FREQUENCY:g} Hz sine (the hunting frequency), a stand-in, not the MR "
            "damper; – for a semiactive lateral law, which has no linear model. *bounded to*: the "
