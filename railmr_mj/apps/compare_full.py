@@ -218,7 +218,9 @@ def lateral_figure(fs: FullSummary, out: Path) -> str | None:
     top.set(xlabel="speed (km/h)", ylabel="car-centre Wd RMS (10⁻³ m/s²)", title="lateral comfort")
     bottom.set(xlabel="speed (km/h)", ylabel="N_MV car centre", title="mean comfort index N_MV")
     for ax in (top, bottom):
-        ax.grid(alpha=0.3)
+        # Log: a hunting point beyond the critical speed is 10-30× the others and would flatten them.
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3, which="both")
     fig.suptitle("Full vehicle: lateral comfort against speed (bounded runs only)")
     _legend_below(fig, top)
     path = "figures/lateral_vs_speed.png"
