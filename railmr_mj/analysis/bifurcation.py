@@ -56,6 +56,9 @@ __all__ = ["BifurcationSettings", "BifurcationResult", "RunVerdict", "nonlinear_
 
 DEFAULT_TOLERANCE = 0.5 / 3.6  # m/s: the final bracket, 0.5 km/h
 MAX_REFINE = 20  # speeds per refinement batch
+# RK4 steps of the top-speed run at most (about 10 s of Python stepping): 6 times the default
+# grid's (the models from 50 km/h need 4 800); a slower start is refused with the speed that fits.
+MAX_RUN_STEPS = 30_000
 UNFLANGED_OFFSET = 1e-3  # m: the starting lateral displacement without a flange
 
 Status = Literal["critical", "hunting", "no-hunting"]
@@ -257,6 +260,13 @@ def nonlinear_critical_speed(model: NonlinearLateralModel, speeds: np.ndarray,
     v = _grid(speeds)
     s = settings
     h = stable_step(model, float(v[0]), s.max_step)
+    steps = (s.start_duration + 3.0 * s.window) / h
+    if steps > MAX_RUN_STEPS:  # the step shrinks as V: a crawl would run for minutes, not hang silently
+        slowest = float(v[0]) * steps / MAX_RUN_STEPS
+        raise ValueError(f"the nonlinear scan from {v[0] * 3.6:.3g} km/h needs an RK4 step of "
+                         f"{h:.2g} s there (creep damping grows as 1/V), {steps:.0f} steps a run, "
+                         f"more than {MAX_RUN_STEPS}: start the speeds at {slowest * 3.6:.3g} km/h "
+                         "or above")
     offset = s.initial_offset
     if offset is None:
         offset = model.nonlinear.flange_clearance if model.nonlinear.has_flange else UNFLANGED_OFFSET

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -65,6 +66,7 @@ REFINE_ITERATIONS = 3  # on the full records, from there
 _SPREAD = 1.0  # natural-log half-width of the random starts around the data's start (×e^±1)
 _MAX_SUBSTEP = 5e-5  # s: the engines' default damper sub-step (docs/model.md §3.5)
 _A_START = 301.0  # Spencer et al.'s A (held; see the module docstring)
+_LOG_MAX = math.log(sys.float_info.max)  # ≈ 709.78: expm1 of more overflows
 
 
 class FitError(ValueError):
@@ -247,7 +249,10 @@ def _uncertainty(sol, free: list[str], samples: int) -> dict[str, float]:
         sd = np.sqrt(np.clip(np.diag(np.linalg.inv(sol.jac.T @ sol.jac)) * sigma2, 0.0, None))
     except np.linalg.LinAlgError:
         sd = np.full(len(free), math.inf)
-    return {k: float(math.expm1(s)) if math.isfinite(s) else math.inf for k, s in zip(free, sd)}
+    # σ beyond log(float max) in log space is no bound at all: inf, as an unidentifiable one
+    # (math.expm1 raised OverflowError on a force unrelated to the motion).
+    return {k: float(math.expm1(s)) if math.isfinite(s) and s < _LOG_MAX else math.inf
+            for k, s in zip(free, sd)}
 
 
 # --- the library's models (docs/model.md §3.13) ---------------------------------------------

@@ -35,6 +35,10 @@ Model = Callable[[float], SecondOrderSystem]
 
 DEFAULT_TOLERANCE = 0.05 / 3.6  # m/s: the bisection's final bracket, 0.05 km/h
 RANK_TOLERANCE = 1e-10  # singular values below this × the largest count as zero (null space)
+# |λ| (1/s) above which an eigenvalue is float64 debris of a parameter out of scale (1e300 N/m
+# gave 0 Hz modes and 1e75 Hz "hunting"): a vehicle's fastest modes are near 1e4 1/s.
+MAX_EIGENVALUE = 1e12
+ZERO_EIGENVALUE = 1e-12  # |λ| relative to the largest below which a kept eigenvalue is a zero
 DOMINANT_SHARE = 0.1  # a DOF is named dominant with at least this share of the mode's kinetic energy
 
 
@@ -87,11 +91,23 @@ def eigenvalues(system: SecondOrderSystem) -> np.ndarray:
 def _eig(system: SecondOrderSystem) -> tuple[np.ndarray, np.ndarray]:
     """(λ, right eigenvectors as columns), rigid-body zeros dropped, least damped first."""
     _check_mass(system)
-    lam, vec = np.linalg.eig(system.state_matrix())
+    a = system.state_matrix()
+    if not np.all(np.isfinite(a)):
+        raise ValueError("the linearised model's state matrix has non-finite entries "
+                         "(a parameter out of scale)")
+    lam, vec = np.linalg.eig(a)
+    if not np.all(np.isfinite(lam)) or np.max(np.abs(lam), initial=0.0) > MAX_EIGENVALUE:
+        raise ValueError(f"the linearised model has eigenvalues beyond {MAX_EIGENVALUE:g} 1/s "
+                         "or not finite (a parameter out of scale): no mode of a vehicle")
     drop = rigid_body_count(system)
     if drop:
         keep = np.sort(np.argsort(np.abs(lam), kind="stable")[drop:])
         lam, vec = lam[keep], vec[:, keep]
+    # A zero left after the rigid-body ones (its damping ratio is 0/0), or float64 debris of one
+    # (|λ| ≤ 1e-12 of the largest: 1e300 N·s/m yaw dampers gave a "0 Hz" unstable mode).
+    if np.any(np.abs(lam) <= ZERO_EIGENVALUE * np.max(np.abs(lam), initial=0.0)):
+        raise ValueError("the linearised model has more zero eigenvalues than rigid-body motions "
+                         "(a parameter out of scale)")
     order = np.lexsort((np.abs(lam.imag), damping_ratios(lam)))
     return lam[order], vec[:, order]
 

@@ -163,9 +163,11 @@ def cmd_fit(args: argparse.Namespace) -> int:
     out = Path(args.out)
     with folder_lock(out):
         doc = fit_report(fit, train, test)
+        # The figures first, the result files last: a failure while drawing leaves no fit.json
+        # or damper.toml that could be taken for a finished fit.
+        _figures(fit.params, train + test, out)
         atomic_io.write_text(out / "fit.json", dumps(doc) + "\n")
         atomic_io.write_text(out / "damper.toml", damper_toml(fit.params, doc))
-        _figures(fit.params, train + test, out)
     print(dumps(doc) if args.json else _summary(fit, out))
     return 0
 
@@ -221,7 +223,10 @@ def damper_toml(p: Damper, doc: dict[str, Any]) -> str:
     library model its ``[damper_model]`` and the paper set's ``[mr_damper]`` (the Spencer model
     the model-based controllers are designed with, as in the shipped library sets), with where
     it came from in comments."""
-    lines = ["# A damper identified by `railmr damper fit` (docs/model.md §3.12, §3.13). SI units.",
+    # An unconverged fit is marked where a user of --damper FILE reads, not only in fit.json.
+    lines = ["# NOT CONVERGED: the fit's last refinement stopped at its iteration limit; check its "
+             "NRMSE in fit.json before using this damper."] if not doc["converged"] else []
+    lines += ["# A damper identified by `railmr damper fit` (docs/model.md §3.12, §3.13). SI units.",
              f"# Training records: {', '.join(doc['records']['train'])}; NRMSE {doc['nrmse']['train']:.4g}"
              + (f", validation {doc['nrmse']['validate']:.4g}" if doc["nrmse"]["validate"] is not None else ""),
              "# Use it with --damper FILE (it replaces the damper set).", ""]

@@ -49,6 +49,10 @@ KMH = 3.6  # (km/h)/(m/s)
 DEFAULT_MODEL = "bogie"
 DEFAULT_SPEEDS = "50:600:5"  # km/h, START:STOP:STEP
 MAX_SPEEDS = 10_000  # grid points: a longer grid is a typo, not a study
+# The speeds a scan may take (km/h): below 1 km/h the creep damping (∝ 1/V) overflows the
+# linear model (1e-300 km/h gave NaN damping ratios); 2000 km/h is over three times the
+# wheel-on-rail record (574.8 km/h), beyond any vehicle these models describe.
+MIN_SPEED_KMH, MAX_SPEED_KMH = 1.0, 2000.0
 TOLERANCE_KMH = 0.05  # the bisection's final bracket (km/h)
 NONLINEAR_TOLERANCE_KMH = 0.5  # the nonlinear critical speed's final bracket (km/h)
 # Run lengths of --nonlinear: the defaults of analysis.bifurcation (about 3-7 s of computing
@@ -206,6 +210,9 @@ def parse_speeds(text: str) -> np.ndarray:
         raise ValueError(f"--speeds: the range {start:g} to {stop:g} km/h is empty or reversed")
     if step <= 0:
         raise ValueError(f"--speeds: the step must be > 0 km/h, got {step:g}")
+    if start < MIN_SPEED_KMH or stop > MAX_SPEED_KMH:
+        raise ValueError(f"--speeds: speeds from {MIN_SPEED_KMH:g} to at most {MAX_SPEED_KMH:g} "
+                         f"km/h, got {start:g} to {stop:g} km/h")
     count = math.floor((stop - start) / step * (1 + 1e-12)) + 1
     if count > MAX_SPEEDS:
         raise ValueError(f"--speeds: {count} speeds; at most {MAX_SPEEDS} (use a larger step)")
@@ -357,11 +364,14 @@ def cmd_stability(args: argparse.Namespace) -> int:
         raise ValueError(f"--nonlinear runs on the analytic engine only, not --engine {engine}")
     params = Path(args.params) if args.params else None
     model = _builder(entry, engine)(params)
+    # The file's [nonlinear] values are checked even when this scan does not use them: an
+    # impossible clearance or friction is refused wherever the file is given, not accepted.
+    nonlinear_model = NONLINEAR_MODELS[entry.name](params) if entry.name in NONLINEAR_MODELS else None
     result = critical_speed(model, speeds, tolerance=TOLERANCE_KMH / KMH)
     doc = report(entry.name, result)
     bifurcation = None
     if nonlinear:
-        bifurcation = nonlinear_critical_speed(NONLINEAR_MODELS[entry.name](params), speeds,
+        bifurcation = nonlinear_critical_speed(nonlinear_model, speeds,
                                                NONLINEAR_TOLERANCE_KMH / KMH, NONLINEAR_SETTINGS)
         doc.update(nonlinear_report(bifurcation))
     if args.out:

@@ -19,7 +19,6 @@ Every value must be finite; a record whose rates or forces are absurd for a damp
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -36,6 +35,9 @@ LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 100.0, "mm": 1000.0}  # units 
 RATE_WINDOW_S = 0.01  # s: the differentiator's window, short against a damper test's cycles (≥ 10 ms)
 MAX_RATE = 10.0  # m/s: no hydraulic damper test runs faster; above it x is likely in mm read as m
 MAX_FORCE = 1e7  # N: 10 MN; above it F is likely not in newtons
+MIN_STROKE = 1e-9  # m: a displacement span below a nanometre is no motion a test rig makes
+MIN_FORCE_SPAN = 1e-6  # N: a force span below a micronewton is no damper force a load cell reads
+MAX_VOLTAGE = 100.0  # V: MR damper coils are driven at up to a few tens of volts
 MAX_SAMPLES = 20_000_000  # a bound on memory (about 1 GB of columns)
 _STEP_TOLERANCE = 0.01  # relative spread of the sample step accepted as constant
 
@@ -111,7 +113,7 @@ def read_damper_csv(path: str | Path, length_unit: str = "m") -> DamperRecord:
 
 def _read_columns(path: Path) -> dict[str, np.ndarray]:
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
             rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise DamperDataError(f"damper record not found: {path}") from None
@@ -187,10 +189,19 @@ def _check_plausible(path: Path, r: DamperRecord, length_unit: str) -> None:
     force = float(np.max(np.abs(r.force)))
     if force > MAX_FORCE:
         raise DamperDataError(f"{path}: force up to {force:.3g} N: is F in newtons?")
-    if not np.any(np.abs(r.xdot) > 0) or math.isclose(float(np.ptp(r.x)), 0.0):
-        raise DamperDataError(f"{path}: the displacement does not move; nothing to identify")
+    if not np.any(np.abs(r.xdot) > 0) or not float(np.ptp(r.x)) > MIN_STROKE:
+        raise DamperDataError(f"{path}: the displacement does not move (a stroke below "
+                              f"{MIN_STROKE:g} m); nothing to identify")
+    # A force with no variation (zero, constant, or so small its square is 0) has no NRMSE:
+    # rms(F) is its denominator (it was written as a fit, then an internal error).
+    if not float(np.ptp(r.force)) > MIN_FORCE_SPAN or not float(np.mean(r.force ** 2)) > 0:
+        raise DamperDataError(f"{path}: the force does not vary (a span below {MIN_FORCE_SPAN:g} N); "
+                              "nothing to identify")
     if r.command_kind == "voltage" and np.any(r.command < 0):
         raise DamperDataError(f"{path}: a negative command voltage ({float(r.command.min()):.3g} V)")
+    if r.command_kind == "voltage" and np.any(r.command > MAX_VOLTAGE):
+        raise DamperDataError(f"{path}: a command voltage up to {float(r.command.max()):.3g} V: above "
+                              f"{MAX_VOLTAGE:g} V no MR damper coil is driven; is v in millivolts?")
 
 
 def write_damper_csv(record: DamperRecord, path: str | Path) -> None:

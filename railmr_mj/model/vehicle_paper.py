@@ -295,6 +295,11 @@ def _scene(params: Params, h: _Heights) -> Scene:
     return Scene(tuple(geoms), (0.0, 0.0, 4 * h.car), r)
 
 
+# The lightest beam accepted, a share of mc: a lighter one's modal masses vanish beside the
+# rigid body's in float64 (1e-300 kg/m gave "Singular matrix"), and no car body is that light.
+MIN_BEAM_MASS_SHARE = 1e-6
+
+
 def _check_beam(params: Params, bending: BeamBody) -> None:
     """The beam must fit its car body: no heavier than mc and with no more pitch inertia than
     Icy (the rest of the car body's mass sits at its centre, docs/model.md §9), and long enough
@@ -309,6 +314,14 @@ def _check_beam(params: Params, bending: BeamBody) -> None:
         raise ParamsError(f"{where}: a uniform beam of {rho_a * L:.6g} kg over {L:.6g} m has pitch "
                           f"inertia {rho_a * L**3 / 12:.6g} kg·m², more than the car body's Icy = "
                           f"{v.Icy:.6g} kg·m²; give a shorter length or a smaller mass_per_length")
+    if rho_a * L < MIN_BEAM_MASS_SHARE * v.mc:
+        raise ParamsError(f"{where} mass_per_length × length = {rho_a * L:.6g} kg is less than "
+                          f"{MIN_BEAM_MASS_SHARE:g} of the car body's mass mc = {v.mc:.6g} kg: "
+                          "its bending modes would have no mass (a singular mass matrix)")
+    zeta = params.flexible_car_body.damping_ratio
+    if zeta >= 1:
+        raise ParamsError(f"{where} damping_ratio must be < 1, got {zeta:g}: a mode damped "
+                          "critically or more does not oscillate, so it is no bending mode")
     reach = max(v.l, p.xd)
     if L / 2 < reach:
         raise ParamsError(f"{where} length = {L:.6g} m does not reach the secondary suspension "

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import time
-from typing import Sequence
+from typing import Literal, Sequence
 
 import numba
 import numpy as np
@@ -132,13 +132,21 @@ def _run_threads(calls, threads: int) -> list:
         return list(pool.map(lambda c: c(), calls))
 
 
-def run_batch(scenarios: Sequence[Scenario]) -> list[Result]:
+def run_batch(scenarios: Sequence[Scenario],
+              failures: Literal["raise", "return"] = "raise") -> list[Result | Exception]:
     """Simulate scenarios of one vehicle together (module docstring); Results in input order.
 
     Fixed-voltage and controlled runs may be mixed. Wall times are the batch's share per run
     (total / number of runs).
+
+    ``failures``: ``"raise"`` (the default) raises the first failing run's error
+    (SimulationDiverged, or ValueError for a non-finite input); ``"return"`` puts each failing
+    run's error in its place of the list and the other runs' Results beside it, so one run
+    that fails fails alone (each run is stepped on its own arrays: the others are unchanged).
     """
     start = time.perf_counter()
+    if failures not in ("raise", "return"):
+        raise ValueError(f"failures must be 'raise' or 'return', got {failures!r}")
     _check(scenarios)
     sc0 = scenarios[0]
     mat = build_matrices(sc0.params, sc0.config, sc0.wheelset_input)
@@ -190,20 +198,26 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[Result]:
         return lambda: controlled_segment(0, T, X[i], U[i], Uf[i], W[i], disc, S, dev, limits,
                                           plant_out, ports[i].compiled)
     controlled = list(ports)
+    failed: dict[int, Exception] = {}
     for i, (b, nonfinite) in zip(controlled, _run_threads([call(i) for i in controlled],
                                                           numba.get_num_threads())):
         if nonfinite >= 0:
-            raise ValueError(f"batched run {i}: {input_error(float(t[nonfinite]))}")
+            failed[i] = ValueError(f"batched run {i}: {input_error(float(t[nonfinite]))}")
         bad[i] = b
     for i, k in enumerate(bad):
-        if k >= 0:
-            raise SimulationDiverged(float(t[k]), X[i, k].copy(), f"batched run {i}: check the track "
-                                     "level and parameters")
+        if k >= 0 and i not in failed:
+            failed[i] = SimulationDiverged(float(t[k]), X[i, k].copy(), f"batched run {i}: check "
+                                           "the track level and parameters")
+    if failed and failures == "raise":  # as before: a non-finite input first, then a divergence
+        raise next(iter(failed.values()))
     for dev, st in zip(devices, states):
         dev.state[...] = st  # each device ends in its run's state, as after a single run
     wall = (time.perf_counter() - start) / n
     results = []
     for i, sc in enumerate(scenarios):
+        if i in failed:
+            results.append(failed[i])
+            continue
         if i in ports:
             ports[i].finish()
             vc, fd = ports[i].voltage_command, ports[i].force_desired
