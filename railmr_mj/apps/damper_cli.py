@@ -33,7 +33,7 @@ from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.run_args import add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.sweep_spec import SweepSpec
 from railmr_mj.jsonable import dumps
-from railmr_mj.model.damper_record import LENGTH_UNITS, DamperRecord, read_damper_csv
+from railmr_mj.model.damper_record import LENGTH_UNITS, DamperRecord, check_force, read_damper_csv
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
 from railmr_mj.model.track_level import SPELLINGS
 from railmr_mj.sim.engines import ENGINES
@@ -152,7 +152,10 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _records(paths: list[str], unit: str) -> list[DamperRecord]:
-    return [read_damper_csv(p, unit) for p in paths]
+    records = [read_damper_csv(p, unit) for p in paths]
+    for r in records:
+        check_force(r)
+    return records
 
 
 def cmd_fit(args: argparse.Namespace) -> int:

@@ -28,7 +28,7 @@ from scipy.signal import savgol_filter
 
 from railmr_mj.messages import clip, unknown_name
 
-__all__ = ["DamperRecord", "DamperDataError", "read_damper_csv", "LENGTH_UNITS", "RATE_WINDOW_S",
+__all__ = ["DamperRecord", "DamperDataError", "read_damper_csv", "check_force", "LENGTH_UNITS", "RATE_WINDOW_S",
            "MAX_RATE", "MAX_FORCE"]
 
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 100.0, "mm": 1000.0}  # units per metre
@@ -192,16 +192,21 @@ def _check_plausible(path: Path, r: DamperRecord, length_unit: str) -> None:
     if not np.any(np.abs(r.xdot) > 0) or not float(np.ptp(r.x)) > MIN_STROKE:
         raise DamperDataError(f"{path}: the displacement does not move (a stroke below "
                               f"{MIN_STROKE:g} m); nothing to identify")
-    # A force with no variation (zero, constant, or so small its square is 0) has no NRMSE:
-    # rms(F) is its denominator (it was written as a fit, then an internal error).
-    if not float(np.ptp(r.force)) > MIN_FORCE_SPAN or not float(np.mean(r.force ** 2)) > 0:
-        raise DamperDataError(f"{path}: the force does not vary (a span below {MIN_FORCE_SPAN:g} N); "
-                              "nothing to identify")
     if r.command_kind == "voltage" and np.any(r.command < 0):
         raise DamperDataError(f"{path}: a negative command voltage ({float(r.command.min()):.3g} V)")
     if r.command_kind == "voltage" and np.any(r.command > MAX_VOLTAGE):
         raise DamperDataError(f"{path}: a command voltage up to {float(r.command.max()):.3g} V: above "
                               f"{MAX_VOLTAGE:g} V no MR damper coil is driven; is v in millivolts?")
+
+
+def check_force(record: DamperRecord) -> None:
+    """Refuse a record whose force does not vary (zero, constant, or so small its square is 0):
+    it has no NRMSE, rms(F) being its denominator (a fit of one was written, then failed with an
+    internal error). Used by ``damper fit`` and ``damper check``; a record read for its motion
+    alone may have any force."""
+    if not float(np.ptp(record.force)) > MIN_FORCE_SPAN or not float(np.mean(record.force ** 2)) > 0:
+        raise DamperDataError(f"{record.name}: the force does not vary (a span below "
+                              f"{MIN_FORCE_SPAN:g} N); nothing to identify")
 
 
 def write_damper_csv(record: DamperRecord, path: str | Path) -> None:
