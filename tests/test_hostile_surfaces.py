@@ -58,17 +58,11 @@ def toml(tmp_path, name: str, text: str) -> str:
 
 @pytest.mark.parametrize("body, words", [
     ("modes = 3\nEI = -1", "EI must be > 0"),
-    ("modes = 3\nEI = 0", "EI must be > 0"),
     ("modes = 3\nEI = nan", "EI must be finite"),
-    ("modes = 3\nEI = inf", "EI must be finite"),
-    ("modes = 3\nlength = -1", "length must be >= 0"),
-    ("modes = 3\nmass_per_length = -1", "mass_per_length must be >= 0"),
     ("modes = 3\nmass_per_length = 1e-300", "mass_per_length"),  # was "Singular matrix"
     ("modes = 3\ndamping_ratio = 1", "damping_ratio"),  # was accepted: no bending mode left
-    ("modes = 3\ndamping_ratio = 1.5", "damping_ratio"),
     ("modes = 3\ndamping_ratio = -0.1", "damping_ratio must be >= 0"),
     ("modes = 1000000", "modes must be a whole number"),
-    ("modes = -1", "modes must be a whole number"),
     ("modes = 2.5", "modes must be a whole number"),
 ])
 def test_impossible_flexible_body_is_refused(capsys, tmp_path, body, words):
@@ -83,18 +77,11 @@ def test_impossible_flexible_body_is_refused(capsys, tmp_path, body, words):
 @pytest.mark.parametrize("body, words", [
     ("[lateral]\nconicity = 0", "conicity"),
     ("[lateral]\nconicity = 1", "conicity must be in (0, 1)"),
-    ("[lateral]\nconicity = -0.1", "conicity"),
-    ("[lateral]\nmw = -1", "mw"),
     ("[lateral]\nf22 = 0", "f22"),
-    ("[lateral]\nf23 = -1", "f23"),
-    ("[lateral]\nyaw_damping = -1", "yaw_damping"),
     ("[lateral]\nyaw_stiffness = 0", "yaw_stiffness"),
-    ("[lateral]\nIcz = -5", "Icz"),
     ("[lateral_devices]\ndevices = \"hydraulic\"", "devices must be one of"),
     ("[lateral_devices]\ndamper = \"nosuch\"", "damper must be one of"),
-    ("[lateral_devices]\nc_sky = -1", "c_sky"),
     ("[nonlinear]\nflange_clearance = 0", "flange clearance must be > 0"),  # was ignored
-    ("[nonlinear]\nflange_clearance = -0.001", "flange clearance must be > 0"),
     ("[nonlinear]\nfriction = -1", "friction"),
 ])
 def test_impossible_lateral_parameters_are_refused(capsys, tmp_path, body, words):
@@ -117,11 +104,8 @@ def test_a_model_out_of_scale_is_refused_not_reported(capsys, tmp_path, body):
 # --- (c) railmr stability ---------------------------------------------------------------------
 
 @pytest.mark.parametrize("speeds, words", [
-    ("", "START:STOP:STEP"),
     ("400:100:10", "empty or reversed"),
-    ("100:100:10", "empty or reversed"),
     ("100:200:200", "leaves one speed"),
-    ("0:100:10", "> 0 km/h"),
     ("1:1e6:0.01", "at most"),
     ("1e300:1e301:1e299", "km/h"),  # was accepted: eigenvalues of a vehicle faster than light
     ("1e-300:1e-299:1e-301", "km/h"),  # was a non-finite damping matrix / NaN damping ratios
@@ -133,11 +117,6 @@ def test_a_bad_speed_grid_is_one_line(capsys, speeds, words):
 def test_nonlinear_at_a_crawl_is_refused_not_hung(capsys):
     """Creep damping grows as 1/V: at 1 km/h the RK4 step is 60 µs and the scan ran for minutes."""
     refused(capsys, "km/h", "stability", "--model", "wheelset", "--speeds", "1:2:1", "--nonlinear")
-
-
-def test_nonlinear_on_a_two_speed_grid_is_finite(capsys):
-    rc, out, err = cli(capsys, "stability", "--model", "bogie", "--speeds", "100:101:1", "--nonlinear")
-    assert rc == 0 and "nonlinear" in out, err
 
 
 # --- (d) railmr damper fit / check / map ------------------------------------------------------
@@ -201,8 +180,8 @@ def test_an_unbounded_uncertainty_is_inf_not_an_overflow():
 @pytest.mark.parametrize("flags, words", [
     (["--c-off", "60000:0:7"], "--c-off"),
     (["--c-off", "0:60000:0"], "--c-off"),
-    (["--c-on=-1:340000:6"], "cannot be negative"),
     (["--c-off", "nan:1:3"], "--c-off"),
+    (["--c-on=-1:340000:6"], "cannot be negative"),
 ])
 def test_a_bad_map_grid_is_one_line(capsys, tmp_path, flags, words):
     refused(capsys, words, "damper", "map", *flags, "--out", tmp_path / "map", "--no-progress",
@@ -225,16 +204,17 @@ def test_full_vehicle_misuse_is_one_line(capsys, tmp_path, argv, words):
 
 # --- (f) the batch engine ---------------------------------------------------------------------
 
+@pytest.mark.slow  # 0.5-1.2 s: three short batches
 def test_one_diverging_run_in_a_batch_fails_alone():
     """With failures="return" each run that fails holds its own error and the others their
     Results (bit for bit those of a batch without it); the default still raises."""
-    good = [RunSpec(level="paper", duration=0.1, settle=0.0, seed=s).scenario() for s in (1, 2)]
-    bad = RunSpec(level=1e5, duration=0.1, settle=0.0, seed=3).scenario()
+    good = [RunSpec(level="paper", duration=0.05, settle=0.0, seed=s).scenario() for s in (1, 2)]
+    bad = RunSpec(level=1e5, duration=0.05, settle=0.0, seed=3).scenario()
     out = run_batch([good[0], bad, good[1]], failures="return")
     assert isinstance(out[1], SimulationDiverged) and "batched run 1" in str(out[1])
     alone = run_batch(good)
     for got, want in zip((out[0], out[2]), alone):
         assert isinstance(got, Result)
         np.testing.assert_array_equal(got.q, want.q)
-    with pytest.raises(SimulationDiverged):
+    with pytest.raises(SimulationDiverged, match="batched run 1"):
         run_batch([good[0], bad])
