@@ -151,9 +151,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
-def _records(paths: list[str], unit: str) -> list[DamperRecord]:
+def _records(paths: list[str], unit: str, force: bool = True) -> list[DamperRecord]:
+    """The records read; with ``force``, each also refused when its force does not vary."""
     records = [read_damper_csv(p, unit) for p in paths]
-    for r in records:
+    for r in records if force else ():
         check_force(r)
     return records
 
@@ -176,8 +177,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    records = _records(args.data, args.length_unit)
-    damper = _damper(args.damper)
+    records = _records(args.data, args.length_unit, force=False)
+    damper = _damper(args.damper)  # a missing damper file is named before the records' force
+    for r in records:
+        check_force(r)
     scores = {r.name: nrmse(damper, [r]) for r in records}
     total = nrmse(damper, records)
     if args.json:
