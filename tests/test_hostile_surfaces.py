@@ -135,11 +135,11 @@ def _sine(t):
 
 
 @pytest.mark.parametrize("text, words", [
-    (_record(lambda t: 0 * t), "force does not vary"),  # was written, then an internal error
+    (_record(lambda t: 0 * t), "force is zero"),  # was written, then an internal error
     (_record(lambda t: 0 * t + 100.0), "force does not vary"),  # was an OverflowError
     (_record(lambda t: 1e-300 * np.sin(t)), "force does not vary"),
     (_record(_sine, x=1e-300 * np.sin(np.arange(200) * 1e-3)), "displacement does not move"),
-    (_record(_sine, v=np.full(200, 1e6)), "command voltage"),
+    (_record(_sine, v=np.full(200, 1e6)), "a command of"),
 ])
 def test_a_record_without_a_damper_in_it_is_refused(capsys, tmp_path, text, words):
     data = toml(tmp_path, "r.csv", text)

@@ -23,6 +23,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from railmr_mj import defaults
 from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
 from railmr_mj.analysis.damper_map import parse_axis
@@ -33,7 +35,14 @@ from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.run_args import add_speeds, add_vehicle, warn_short_run
 from railmr_mj.apps.sweep_spec import SweepSpec
 from railmr_mj.jsonable import dumps
-from railmr_mj.model.damper_record import LENGTH_UNITS, DamperRecord, check_force, read_damper_csv
+from railmr_mj.model.damper_record import (
+    LENGTH_UNITS,
+    DamperDataError,
+    DamperRecord,
+    check_force,
+    read_damper_csv,
+)
+from railmr_mj.model.mr_damper import POLY_ORDER
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
 from railmr_mj.model.track_level import SPELLINGS
 from railmr_mj.sim.engines import ENGINES
@@ -151,11 +160,13 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
-def _records(paths: list[str], unit: str, force: bool = True) -> list[DamperRecord]:
-    """The records read; with ``force``, each also refused when its force does not vary."""
+def _records(paths: list[str], unit: str) -> list[DamperRecord]:
     records = [read_damper_csv(p, unit) for p in paths]
-    for r in records if force else ():
-        check_force(r)
+    for path, r in zip(paths, records):
+        if not np.any(r.force):  # else NRMSE = rms(F_model − F)/rms(F) is inf, and a fit divides by 0
+            raise DamperDataError(f"{path}: the force is zero at every sample; nothing to identify or "
+                                  "score (the NRMSE is relative to the force's RMS)")
+        check_force(r)  # nor a constant force, or one whose square underflows to 0
     return records
 
 
@@ -177,10 +188,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    records = _records(args.data, args.length_unit, force=False)
-    damper = _damper(args.damper)  # a missing damper file is named before the records' force
-    for r in records:
-        check_force(r)
+    damper = _damper(args.damper)  # a bad --damper is named before anything of the records
+    records = _records(args.data, args.length_unit)
     scores = {r.name: nrmse(damper, [r]) for r in records}
     total = nrmse(damper, records)
     if args.json:
@@ -221,6 +230,9 @@ def fit_report(fit: DamperFit, train: list[DamperRecord], test: list[DamperRecor
 def _why_held(name: str) -> str:
     if name == "eta":
         return "no command change inside a record: the voltage filter's rate is not seen"
+    if name in POLY_ORDER:  # damper_fit holds u² terms below three levels, u³ terms below four
+        power, needed = ("u²", 3) if name.endswith("c") else ("u³", 4)
+        return f"fewer than {needed} command levels: the law's {power} term is not seen"
     return "one command level only: the voltage slopes are not seen"
 
 
