@@ -206,12 +206,13 @@ def test_full_vehicle_misuse_is_one_line(capsys, tmp_path, argv, words):
 
 @pytest.mark.slow  # 0.5-1.2 s: three short batches
 def test_one_diverging_run_in_a_batch_fails_alone():
-    """With failures="return" each run that fails holds its own error and the others their
-    Results (bit for bit those of a batch without it); the default still raises."""
+    """With failed="none" a run that diverges has None in its place and the others their
+    Results, bit for bit those of a batch without it (a sweep then runs it alone for its own
+    error); the default still raises, naming the run."""
     good = [RunSpec(level="paper", duration=0.05, settle=0.0, seed=s).scenario() for s in (1, 2)]
     bad = RunSpec(level=1e5, duration=0.05, settle=0.0, seed=3).scenario()
-    out = run_batch([good[0], bad, good[1]], failures="return")
-    assert isinstance(out[1], SimulationDiverged) and "batched run 1" in str(out[1])
+    out = run_batch([good[0], bad, good[1]], failed="none")
+    assert out[1] is None
     alone = run_batch(good)
     for got, want in zip((out[0], out[2]), alone):
         assert isinstance(got, Result)
