@@ -21,7 +21,6 @@ named.
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -32,7 +31,7 @@ from scipy.signal import savgol_filter
 from railmr_mj.messages import clip, unknown_name
 
 __all__ = ["DamperRecord", "DamperDataError", "read_damper_csv", "LENGTH_UNITS", "RATE_WINDOW_S",
-           "MAX_RATE", "MAX_FORCE", "MAX_COMMAND", "MAX_DURATION"]
+           "MAX_RATE", "MAX_FORCE", "MAX_COMMAND", "MAX_DURATION", "check_force"]
 
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 100.0, "mm": 1000.0}  # units per metre
 RATE_WINDOW_S = 0.01  # s: the differentiator's window, short against a damper test's cycles (≥ 10 ms)
@@ -42,6 +41,8 @@ MAX_COMMAND = 1e3  # V or A: MR dampers are driven at a few volts or amperes; ab
 # s: no damper test runs this long at one go, and the replay's cost grows with the length, not
 # the samples (5e-5 s damper sub-steps): rows 1000 s apart took minutes per replay
 MAX_DURATION = 600.0
+MIN_STROKE = 1e-9  # m: a displacement span below a nanometre is no motion a test rig makes
+MIN_FORCE_SPAN = 1e-6  # N: a force span below a micronewton is no damper force a load cell reads
 MAX_SAMPLES = 20_000_000  # a bound on memory (about 1 GB of columns)
 _STEP_TOLERANCE = 0.01  # relative spread of the sample step accepted as constant
 
@@ -120,7 +121,7 @@ def read_damper_csv(path: str | Path, length_unit: str = "m") -> DamperRecord:
 
 def _read_columns(path: Path) -> dict[str, np.ndarray]:
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
             rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise DamperDataError(f"damper record not found: {path}") from None
@@ -196,8 +197,9 @@ def _check_plausible(path: Path, r: DamperRecord, length_unit: str) -> None:
     force = float(np.max(np.abs(r.force)))
     if force > MAX_FORCE:
         raise DamperDataError(f"{path}: force up to {force:.3g} N: is F in newtons?")
-    if not np.any(np.abs(r.xdot) > 0) or math.isclose(float(np.ptp(r.x)), 0.0):
-        raise DamperDataError(f"{path}: the displacement does not move; nothing to identify")
+    if not np.any(np.abs(r.xdot) > 0) or not float(np.ptp(r.x)) > MIN_STROKE:
+        raise DamperDataError(f"{path}: the displacement does not move (a stroke below "
+                              f"{MIN_STROKE:g} m); nothing to identify")
     command = float(np.max(np.abs(r.command)))
     unit = "V" if r.command_kind == "voltage" else "A"
     if command > MAX_COMMAND:
@@ -211,6 +213,16 @@ def _check_plausible(path: Path, r: DamperRecord, length_unit: str) -> None:
         n = int(np.argmax(r.command < 0))
         raise DamperDataError(f"{path}: a negative coil current ({float(r.command[n]):.3g} A at line "
                               f"{n + 2}); give its magnitude (column i, A >= 0)")
+
+
+def check_force(record: DamperRecord) -> None:
+    """Refuse a record whose force does not vary (zero, constant, or so small its square is 0):
+    it has no NRMSE, rms(F) being its denominator (a constant force was an OverflowError of the
+    fit, a 1e-300 N one a ZeroDivisionError). Used by ``damper fit`` and ``damper check``; a
+    record read for its motion alone may have any force."""
+    if not float(np.ptp(record.force)) > MIN_FORCE_SPAN or not float(np.mean(record.force ** 2)) > 0:
+        raise DamperDataError(f"{record.name}: the force does not vary (a span below "
+                              f"{MIN_FORCE_SPAN:g} N); nothing to identify")
 
 
 def write_damper_csv(record: DamperRecord, path: str | Path) -> None:
