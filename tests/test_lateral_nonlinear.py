@@ -283,6 +283,8 @@ def test_full_vehicle_nonlinear_keys_of_a_user_file(tmp_path):
         with pytest.raises(ParamsError, match=why) as exc:
             load_full_nonlinear(bad)
         assert str(bad) in str(exc.value)
+        with pytest.raises(ParamsError, match=why):  # the linear runs refuse it too
+            load_full_params(bad)
 
 
 @pytest.mark.slow

@@ -51,6 +51,7 @@ from railmr_mj.model.params import (
     read_toml,
 )
 from railmr_mj.model.second_order import SecondOrderSystem
+from railmr_mj.model.textbook_lateral import nonlinear_contact
 from railmr_mj.model.vehicle import (
     X_AXIS,
     Y_AXIS,
@@ -296,7 +297,9 @@ def load_full_params(path: str | Path | None = None,
                                   f"(valid: {', '.join(valid)})")
             merged.setdefault(section, {}).update(table)
     merged.pop("source", None)
-    merged.pop(NONLINEAR_SECTION, None)
+    # Checked here too, though only the nonlinear scans use it: a bad value is refused wherever
+    # the file is read, not ignored by the linear runs.
+    nonlinear_contact([(source, merged.pop(NONLINEAR_SECTION, {}))])
     devices = _devices(merged.pop(DEVICES_SECTION, {}), source)
     lateral = _lateral(merged.pop(LATERAL_SECTION, {}), source, devices)
     return FullVehicleParams(load_params(overrides=merged), lateral)
