@@ -9,6 +9,7 @@ once on Ctrl-C, SIGTERM or SIGHUP; end a worker whose sweep process is gone.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import multiprocessing
 import os
 import threading
 import time
@@ -30,6 +31,11 @@ def _init_worker(pid: int, threads: int, period: float = 1.0) -> None:
     the resource tracker report at exit). A batch steps its runs on ``threads`` threads: the
     workers together then use the cores once, not once each (no result depends on it)."""
     tqdm.set_lock(threading.RLock())
+    # numba guards its threading layer's start with a named semaphore when the default start
+    # method has "fork" in its name (forkserver too): a worker killed by the sweep's stop would
+    # leak it (the resource tracker's warning at exit). A worker starts no process of its own,
+    # so "spawn" as its default changes nothing else, and numba takes a no-op lock.
+    multiprocessing.set_start_method("spawn", force=True)
     numba.set_num_threads(threads)
 
     def watch() -> None:
