@@ -56,30 +56,41 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from railmr_mj.model.params import MRDamperParams
+from railmr_mj.model.params import ROSENBROCK_METHOD, DamperIntegratorParams, MRDamperParams
 
 __all__ = ["pack_params", "spencer_force", "spencer_advance", "spencer_replay", "SpencerDampers", "PK_ORDER",
-           "rest_force", "substep_count"]
+           "rest_force", "substep_count", "spencer_advance_rows", "PK_INTEGRATOR", "PK_TOLERANCE", "ROSENBROCK"]
 
 # Order of the packed parameter vector used by the kernels (units as in MRDamperParams).
 PK_ORDER = ("c0a", "c0b", "k0", "c1a", "c1b", "k1", "x0", "alpha_a", "alpha_b",
             "gamma", "beta", "A", "n", "eta")
+# The packed vector of the opt-in scheme: PK_ORDER, then the integrator code and its tolerance.
+PK_INTEGRATOR = len(PK_ORDER)  # index of the integrator code (absent: RK4, the default)
+PK_TOLERANCE = PK_INTEGRATOR + 1  # index of the tolerance (N)
+ROSENBROCK = 1.0  # integrator code of the Rosenbrock 2(3) scheme
+_ROS_D = 1.0 / (2.0 + math.sqrt(2.0))  # γ of the L-stable second-order formula (Shampine–Reichelt)
+_ROS_E32 = 6.0 + math.sqrt(2.0)
+_ROS_MAX_TRIES = 200  # steps (accepted or not) per damper and engine step before one is forced
 
 
-def pack_params(p: MRDamperParams) -> np.ndarray:
+def pack_params(p: MRDamperParams, integrator: DamperIntegratorParams | None = None) -> np.ndarray:
     """Pack the damper parameters into the float64 vector the kernels read.
 
     Parameters
     ----------
     p : MRDamperParams
         Table 1 values (SI).
+    integrator : DamperIntegratorParams, optional
+        ``[damper_integrator]``; None or method ``rk4`` (the default) packs today's 14 values,
+        so the RK4 path and its numbers are those of before the option existed.
 
     Returns
     -------
     np.ndarray
         Shape (14,), in the order of ``PK_ORDER``: c0a (N·s/m), c0b (N·s/(m·V)), k0 (N/m),
         c1a (N·s/m), c1b (N·s/(m·V)), k1 (N/m), x0 (m), alpha_a (N/m), alpha_b (N/(m·V)),
-        gamma (m⁻²), beta (m⁻²), A (-), n (-), eta (s⁻¹).
+        gamma (m⁻²), beta (m⁻²), A (-), n (-), eta (s⁻¹); with method ``rosenbrock`` shape
+        (16,): then ``ROSENBROCK`` and the tolerance (N) at ``PK_INTEGRATOR``, ``PK_TOLERANCE``.
 
     Raises
     ------
@@ -93,7 +104,10 @@ def pack_params(p: MRDamperParams) -> np.ndarray:
             f"mr_damper needs gamma >= 0 and beta + gamma > 0 for a bounded z, "
             f"got gamma={p.gamma!r}, beta={p.beta!r}"
         )
-    return np.array([float(getattr(p, name)) for name in PK_ORDER], dtype=np.float64)
+    values = [float(getattr(p, name)) for name in PK_ORDER]
+    if integrator is not None and integrator.method == ROSENBROCK_METHOD:
+        values += [ROSENBROCK, float(integrator.tolerance)]
+    return np.array(values, dtype=np.float64)
 
 
 def rest_force(p: MRDamperParams) -> float:
@@ -333,6 +347,118 @@ def _advance_together(y, z, u, pk, x0, xd0, x1, xd1, v, dt, ns):
         z[j] = w[Z, j]
 
 
+# --------------------------------------------------------------------------------------------
+# Opt-in integrator: Rosenbrock 2(3) with the step chosen by an error estimate
+# --------------------------------------------------------------------------------------------
+
+
+
+@njit(cache=True, inline="always")
+def _hermite_accel(s: float, dt: float, x0: float, xd0: float, x1: float, xd1: float) -> float:
+    """Second derivative (m/s²) of the cubic Hermite deflection at fraction s ∈ [0, 1]."""
+    return ((12.0 * s - 6.0) / dt * (x0 - x1) + (6.0 * s - 4.0) * xd0 + (6.0 * s - 2.0) * xd1) / dt
+
+
+@njit(cache=True, inline="always")
+def _ros_rate(pk, bw, z0, dr, r0, xd, u):
+    """W = ṙ (m/s) at r0 + dr with z mapped exactly from z0 over dr, deflection rate xd, voltage u."""
+    c0a, c0b, k0, c1a, c1b, aa, ab, A = pk[0], pk[1], pk[2], pk[3], pk[4], pk[7], pk[8], pk[11]
+    c1 = c1a + c1b * u
+    return (c1 * xd - (aa + ab * u) * _bw_map(z0, dr, A, bw) - k0 * (r0 + dr)) / (c0a + c0b * u + c1)
+
+
+@njit(cache=True)
+def _ros_step(pk, bw, r, z, f0, ta, h, dt, x0, xd0, x1, xd1, v, g, q):
+    """One Rosenbrock 2(3) step of ṙ = W(t, r) from step time ``ta`` over ``h`` (s).
+
+    ``f0`` = W(ta, r), ``g`` = u(ta) − v (V), ``q`` = exp(−η·h/2). Returns (r, z, W) at the end,
+    the local error estimate of r (m), the force's sensitivity c1·|∂W/∂r| (N/m) and that
+    sensitivity's larger value of the two directions of motion (N/m; after a reversal).
+    """
+    c0a, c0b, k0, c1a, c1b, aa, ab = pk[0], pk[1], pk[2], pk[3], pk[4], pk[7], pk[8]
+    gam, bet, A, eta = pk[9], pk[10], pk[11], pk[13]
+    u0 = v + g
+    c1 = c1a + c1b * u0
+    den = c0a + c0b * u0 + c1
+    # The Jacobian: z = z(r) along the one-directional map, dz/dr = A − b·z², b = β ± γ by the
+    # sign of z times the direction of motion (that of W).
+    s = 1.0 if f0 >= 0.0 else -1.0
+    b = bet + gam if s * z > 0.0 else bet - gam
+    jac = -((aa + ab * u0) * (A - b * z * z) + k0) / den
+    # ∂W/∂t through the deflection rate (Hermite) and the filtered voltage (u̇ = −η·g).
+    sa = ta / dt
+    xd = _hermite_rate(sa, dt, x0, xd0, x1, xd1)
+    ud = -eta * g
+    dwdt = (c1b * ud * xd + c1 * _hermite_accel(sa, dt, x0, xd0, x1, xd1) - ab * ud * z
+            - f0 * (c0b + c1b) * ud) / den
+    hd = h * _ROS_D
+    wi = 1.0 / (1.0 - hd * jac)  # the 1×1 "W = I − h·d·J" of the linear solves
+    k1 = (f0 + hd * dwdt) * wi
+    xdm = _hermite_rate((ta + 0.5 * h) / dt, dt, x0, xd0, x1, xd1)
+    f1 = _ros_rate(pk, bw, z, 0.5 * h * k1, r, xdm, v + g * q)
+    k2 = (f1 - k1) * wi + k1
+    d = h * k2
+    zn = _bw_map(z, d, A, bw)
+    rn = r + d
+    ue = v + g * q * q
+    c1e = c1a + c1b * ue
+    xde = _hermite_rate((ta + h) / dt, dt, x0, xd0, x1, xd1)
+    f2 = (c1e * xde - (aa + ab * ue) * zn - k0 * rn) / (c0a + c0b * ue + c1e)
+    k3 = (f2 - _ROS_E32 * (k2 - f1) - 2.0 * (k1 - f0) + hd * dwdt) * wi
+    # dz/dr is largest in the direction of unloading (b = β − γ ≤ β + γ): after a reversal.
+    jrev = ((aa + ab * u0) * (A - (bet - gam) * z * z) + k0) / den
+    return rn, zn, f2, h / 6.0 * abs(k1 - 2.0 * k2 + k3), c1 * abs(jac), c1 * max(abs(jac), jrev)
+
+
+@njit(cache=True)
+def _ros_advance(y, z, u, pk, x0, xd0, x1, xd1, v, dt, hint):
+    """``spencer_advance``'s (r, z) update by the opt-in Rosenbrock 2(3) scheme (module
+    docstring): per damper, steps chosen so that the estimated local force error of each is at
+    most ``pk[PK_TOLERANCE]`` (N). The first trial step is ``hint[j]`` (s; the whole engine
+    step when it is 0), and ``hint[j]`` is left at the step the error control proposes next."""
+    tol, eta = pk[PK_TOLERANCE], pk[13]
+    bw = _bw_constants(pk[11], pk[10], pk[9])
+    for j in range(y.shape[0]):
+        r = x0[j] - y[j]
+        zz = z[j]
+        f0 = _start_rate(pk, r, zz, xd0[j], u[j])
+        g = u[j] - v[j]
+        t = 0.0
+        h = hint[j] if 0.0 < hint[j] < dt else dt  # the step proposed, before the clip below
+        tries = 0
+        while dt - t > 1e-12 * dt:
+            last = h >= dt - t
+            hc = dt - t if last else h  # the step tried: the proposal, clipped at the step's end
+            q = math.exp(-0.5 * eta * hc)
+            rn, zn, fn, err, sens, srev = _ros_step(pk, bw, r, zz, f0, t, hc, dt, x0[j], xd0[j],
+                                                    x1[j], xd1[j], v[j], g, q)
+            tries += 1
+            forced = tries >= _ROS_MAX_TRIES
+            if f0 * fn < 0.0 and not forced:
+                # W changed sign: the travel reversed inside the step and the one-directional map
+                # is off by about the shorter leg's travel, at the stiffer side's sensitivity.
+                # Too much: end the step at the (linearly estimated) reversal.
+                th = f0 / (f0 - fn)
+                if srev * hc * min(th * abs(f0), (1.0 - th) * abs(fn)) > tol:
+                    h = hc * th
+                    continue
+            ratio = err * sens / tol
+            fac = min(5.0, max(0.2, 0.9 / ratio ** (1.0 / 3.0))) if ratio > 0.0 else 5.0
+            if ratio <= 1.0 or forced:
+                t = dt if last else t + hc
+                r, zz, f0 = rn, zn, fn
+                g *= q * q
+                tries = 0
+                # A step clipped short by the end of the engine step says little about the next
+                # one: the proposal before the clip stands unless the error asks for less.
+                h = min(h, hc * fac) if (last and fac < 1.0) else max(hc * fac, h if last else 0.0)
+            else:
+                h = hc * fac
+        hint[j] = min(h, dt)
+        y[j] = x1[j] - r
+        z[j] = zz
+
+
 @njit(cache=True)
 def spencer_force(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray, x: np.ndarray,
                   xdot: np.ndarray) -> np.ndarray:
@@ -377,7 +503,8 @@ def spencer_advance(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray,
         State, shape (N,), overwritten with the state at the end of the step: y (m), z (m),
         u (V).
     pk : np.ndarray
-        Packed parameters (``pack_params``).
+        Packed parameters (``pack_params``); packed with a Rosenbrock integrator, the opt-in
+        scheme advances the state instead of RK4 (``nsub`` is then not used).
     x0, xd0 : np.ndarray
         Deflection (m) and its rate (m/s) at the start of the step, shape (N,).
     x1, xd1 : np.ndarray
@@ -389,13 +516,32 @@ def spencer_advance(y: np.ndarray, z: np.ndarray, u: np.ndarray, pk: np.ndarray,
     nsub : int
         Requested number of RK4 sub-steps; raised where needed so that h·λ_max ≤ 1.
     """
-    if dt > 0.0:
+    if dt > 0.0 and pk.shape[0] > PK_INTEGRATOR and pk[PK_INTEGRATOR] == ROSENBROCK:
+        _ros_advance(y, z, u, pk, x0, xd0, x1, xd1, v, dt, np.zeros(y.shape[0]))  # nsub unused
+    elif dt > 0.0:
         ns = _common_substeps(pk, u, v, dt, nsub)
         if ns > 0:
             _advance_together(y, z, u, pk, x0, xd0, x1, xd1, v, dt, ns)
         else:
             _advance_each(y, z, u, pk, x0, xd0, x1, xd1, v, dt, nsub)
     _filter_voltage(u, v, pk[13], dt)
+
+
+@njit(cache=True)
+def spencer_advance_rows(st: np.ndarray, pk: np.ndarray, x0: np.ndarray, xd0: np.ndarray,
+                         x1: np.ndarray, xd1: np.ndarray, v: np.ndarray, dt: float, nsub: int) -> None:
+    """``spencer_advance`` on a device's state rows y (m), z (m), u (V), shape (3 or 4, N).
+
+    A fourth row, which the devices of the Rosenbrock scheme carry, holds each damper's next
+    proposed step (s; 0: none yet), so that an engine step starts from the step the error
+    control last asked for instead of trying the whole engine step first. Without it, or with
+    RK4, this is ``spencer_advance`` itself.
+    """
+    if st.shape[0] > 3 and dt > 0.0 and pk.shape[0] > PK_INTEGRATOR and pk[PK_INTEGRATOR] == ROSENBROCK:
+        _ros_advance(st[0], st[1], st[2], pk, x0, xd0, x1, xd1, v, dt, st[3])
+        _filter_voltage(st[2], v, pk[13], dt)
+    else:
+        spencer_advance(st[0], st[1], st[2], pk, x0, xd0, x1, xd1, v, dt, nsub)
 
 
 @njit(cache=True)
@@ -455,15 +601,19 @@ class SpencerDampers:
     max_substep : float
         Largest RK4 sub-step (s); ``step`` uses ceil(dt / max_substep) sub-steps (raised further
         by the kernel where stability needs it).
+    integrator : DamperIntegratorParams, optional
+        ``[damper_integrator]``: None (RK4, the default) or the opt-in Rosenbrock scheme, whose
+        steps are set by its tolerance (``max_substep`` is then not used).
     """
 
-    def __init__(self, params: MRDamperParams, n: int = 4, max_substep: float = 5e-5) -> None:
+    def __init__(self, params: MRDamperParams, n: int = 4, max_substep: float = 5e-5,
+                 integrator: DamperIntegratorParams | None = None) -> None:
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a whole number >= 1, got {n!r}")
         if not (math.isfinite(max_substep) and max_substep > 0):
             raise ValueError(f"max_substep must be finite and > 0 s, got {max_substep!r}")
         self.params = params
-        self.pk = pack_params(params)
+        self.pk = pack_params(params, integrator)
         self.n = int(n)
         self.max_substep = float(max_substep)
         self._y = np.zeros(self.n)

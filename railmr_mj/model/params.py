@@ -64,6 +64,11 @@ __all__ = [
     "DamperModelParams",
     "DAMPER_MODEL_SECTION",
     "damper_set_model",
+    "DamperIntegratorParams",
+    "DAMPER_INTEGRATOR_SECTION",
+    "INTEGRATOR_METHODS",
+    "RK4_METHOD",
+    "ROSENBROCK_METHOD",
 ]
 
 DATA_FILE = "liao_wang_2003.toml"
@@ -197,6 +202,36 @@ class DamperModelParams:
         return {"model": self.model, "drive": self.drive, **dict(self.values)}
 
 
+DAMPER_INTEGRATOR_SECTION = "damper_integrator"
+RK4_METHOD, ROSENBROCK_METHOD = "rk4", "rosenbrock"
+INTEGRATOR_METHODS = (RK4_METHOD, ROSENBROCK_METHOD)
+DEFAULT_TOLERANCE = 0.01  # N, the Rosenbrock scheme's local force error per step when not given
+
+
+@dataclass(frozen=True)
+class DamperIntegratorParams:
+    """How the Spencer damper's internal states are integrated (``[damper_integrator]``,
+    docs/model.md §3.14); absent (None on :class:`Params`) means ``rk4``, today's scheme.
+
+    Attributes
+    ----------
+    method : {"rk4", "rosenbrock"}
+        ``rk4``: RK4 sub-steps of at most the run's damper sub-step, raised for stability (the
+        default; the table is then left out of the parameters). ``rosenbrock``: the L-stable
+        Rosenbrock 2(3) scheme whose steps are chosen by its error estimate.
+    tolerance : float
+        N, > 0: the largest estimated local error of the damper force in one Rosenbrock step
+        (read by ``rosenbrock`` only).
+    """
+
+    method: str = RK4_METHOD
+    tolerance: float = DEFAULT_TOLERANCE
+
+    def as_dict(self) -> dict[str, Any]:
+        """{method, tolerance}: the ``[damper_integrator]`` table that reads back."""
+        return {"method": self.method, "tolerance": self.tolerance}
+
+
 @dataclass(frozen=True)
 class DamperControllerParams:
     """Equation 20: N comparisons, step k (dimensionless), maximum voltage vmax (V)."""
@@ -325,12 +360,18 @@ class Params:
     # Not in SECTIONS: a set of the Spencer model has no such table, so its dict and digest
     # stay what they were; ``mr_damper`` stays the controllers' design model either way.
     damper_model: DamperModelParams | None = None
+    # The Spencer damper's integrator when it is not RK4 (None: RK4). Not in SECTIONS either, so
+    # the dicts and digests of every run with the default scheme stay what they were.
+    damper_integrator: DamperIntegratorParams | None = None
 
     def to_dict(self) -> dict[str, dict[str, float]]:
-        """Plain nested dict {section: {key: value}} (with ``damper_model`` when there is one)."""
+        """Plain nested dict {section: {key: value}} (with ``damper_model`` and
+        ``damper_integrator`` when there are)."""
         out = {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
         if self.damper_model is not None:
             out[DAMPER_MODEL_SECTION] = self.damper_model.as_dict()
+        if self.damper_integrator is not None:
+            out[DAMPER_INTEGRATOR_SECTION] = self.damper_integrator.as_dict()
         return out
 
     def digest(self) -> str:
@@ -396,6 +437,11 @@ def _merge(base: dict[str, dict[str, Any]], override: Mapping[str, Any], source:
                 old = {}
             base[section] = {**old, **table}
             continue
+        if section == DAMPER_INTEGRATOR_SECTION:  # its keys are checked by _build_damper_integrator
+            if not isinstance(table, Mapping):
+                raise ParamsError(f"{source}: [{section}] must be a table of key = value")
+            base[section] = {**base.get(section, {}), **table}
+            continue
         if section not in SECTIONS:
             raise ParamsError(
                 f"{source}: unknown section [{clip(section)}]"
@@ -425,7 +471,33 @@ def _build(values: Mapping[str, Mapping[str, Any]], source: str) -> Params:
             for f in fields(cls)
         }
         sections[section] = cls(**checked)
-    return Params(**sections, damper_model=_build_damper_model(values.get(DAMPER_MODEL_SECTION), source))
+    model = _build_damper_model(values.get(DAMPER_MODEL_SECTION), source)
+    integrator = _build_damper_integrator(values.get(DAMPER_INTEGRATOR_SECTION), source)
+    if integrator is not None and model is not None:
+        raise ParamsError(f"{source}: [{DAMPER_INTEGRATOR_SECTION}] method {integrator.method!r} "
+                          f"integrates the Spencer model only, not the [{DAMPER_MODEL_SECTION}] "
+                          f"model {model.model!r}")
+    return Params(**sections, damper_model=model, damper_integrator=integrator)
+
+
+def _build_damper_integrator(table: Mapping[str, Any] | None, source: str) -> DamperIntegratorParams | None:
+    """The validated ``[damper_integrator]`` table (None for ``rk4``, the default scheme)."""
+    section = DAMPER_INTEGRATOR_SECTION
+    if not table:
+        return None
+    keys = [f.name for f in fields(DamperIntegratorParams)]
+    for key in table:
+        if key not in keys:
+            raise ParamsError(f"{source}: unknown key {short(key)} in [{section}]{_closest(key, keys)}")
+    method = table.get("method", RK4_METHOD)
+    if not isinstance(method, str) or method not in INTEGRATOR_METHODS:
+        raise ParamsError(f"{source}: [{section}] method must be one of "
+                          f"{', '.join(INTEGRATOR_METHODS)}, got {short(method)}")
+    tolerance = _check_value(section, "tolerance", table.get("tolerance", DEFAULT_TOLERANCE),
+                             "positive", source)
+    if method == RK4_METHOD:  # its sub-steps are the run's damper sub-step: no tolerance to keep
+        return None
+    return DamperIntegratorParams(method, float(tolerance))
 
 
 def _build_damper_model(table: Mapping[str, Any] | None, source: str) -> DamperModelParams | None:

@@ -37,7 +37,8 @@ from railmr_mj.messages import unknown_name
 from railmr_mj.model.dampers import bingham, bouc_wen, kwok_tanh
 from railmr_mj.model.dampers.drive import recorded_command
 from railmr_mj.model.dampers.library import KERNELS, pack_model
-from railmr_mj.model.mr_damper import pack_params, rest_force, spencer_advance, spencer_force, substep_count
+from railmr_mj.model.mr_damper import (pack_params, rest_force, spencer_advance_rows, spencer_force,
+                                        substep_count)
 from railmr_mj.model.params import DamperModelParams, Params
 
 __all__ = [
@@ -81,7 +82,8 @@ class Device(Protocol):
     params : np.ndarray
         Packed parameters of the compiled kernel.
     state : np.ndarray, (3, 4)
-        Kernel state; for the Spencer damper y (m), z (m) and the filtered voltage (V); for a
+        Kernel state; for the Spencer damper y (m), z (m) and the filtered voltage (V) (with the
+        opt-in Rosenbrock integrator a fourth row, each damper's next step, s); for a
         library model its own rows (the Bouc–Wen z in row 1, m) and the drive u in row 2 (V, or
         A for a current drive).
     """
@@ -121,7 +123,7 @@ def saturate_voltage(v, vmax):
 def kernel_advance(kind, st, pk, x0, xd0, x1, xd1, cmd, dt, nsub):
     """Advance a compiled device's state over one step (δ, δ̇ at both ends; command held)."""
     if kind == KERNEL_SPENCER:
-        spencer_advance(st[0], st[1], st[2], pk, x0, xd0, x1, xd1, cmd, dt, nsub)
+        spencer_advance_rows(st, pk, x0, xd0, x1, xd1, cmd, dt, nsub)
     elif kind == KERNEL_BINGHAM:
         bingham.advance(st, pk, x0, xd0, x1, xd1, cmd, dt, nsub)
     elif kind == KERNEL_TANH:
@@ -219,9 +221,12 @@ def _spencer(params: Params, dt: float, substep: float, options: Mapping[str, fl
     if params.damper_model is not None:  # the set's model of the library
         return model_device(params.damper_model, params.damper_controller.vmax,
                             substep_count(dt, substep))
-    return _Compiled("spencer-mr", "mr", "voltage", KERNEL_SPENCER, params=pack_params(params.mr_damper),
-                     nsub=substep_count(dt, substep), f_rest=rest_force(params.mr_damper),
-                     vmax=params.damper_controller.vmax)
+    # The Rosenbrock scheme's devices carry a fourth state row: each damper's next step (s).
+    rows = 3 if params.damper_integrator is None else 4
+    return _Compiled("spencer-mr", "mr", "voltage", KERNEL_SPENCER,
+                     params=pack_params(params.mr_damper, params.damper_integrator),
+                     state=np.zeros((rows, 4)), nsub=substep_count(dt, substep),
+                     f_rest=rest_force(params.mr_damper), vmax=params.damper_controller.vmax)
 
 
 def _viscous(params: Params, dt: float, substep: float, options: Mapping[str, float]) -> Device:
