@@ -12,11 +12,12 @@ Two parts, each figure measured in this one run:
    today's RK4 at 5e-6 s sub-steps; the Rosenbrock steps taken per engine step; the energy
    ∮F dx (J) the damper dissipates over the last whole cycle of each sine.
 2. **The vehicle** (analytic engine, FRA class 6 at the paper level, seed 1, 200 km/h): Passive
-   On and the comfort LQG (``semiactive-comfort``): wall time (median of ``--repeats``) and its
-   ratio to today's scheme at its default 5e-5 s sub-steps, the damper kernels' own time
-   replayed alone on the run's deflections, and the largest relative change of every metric of
-   the run (Table 3's RMS values and the comfort indices) against the tight reference: today's
-   RK4 with 5e-6 s sub-steps.
+   On and the comfort LQG (``semiactive-comfort``): the process CPU time of ``simulate`` (median
+   of ``--repeats``; CPU, not wall, time: this machine is shared) and its ratio to today's scheme
+   at its default 5e-5 s sub-steps, the damper kernels' own wall time replayed alone on the run's
+   deflections, and the largest relative change of Table 3's RMS values and of every other
+   metric of the run (the comfort indices, …) against the tight reference: today's RK4 with
+   5e-6 s sub-steps.
 
 Prints its figures; asserts nothing.
 """
@@ -182,33 +183,36 @@ def vehicle(tolerances: list[float], duration: float, repeats: int, tmp: Path) -
         f = tmp / f"ros_{tol:g}.toml"
         f.write_text(f'[damper_integrator]\nmethod = "rosenbrock"\ntolerance = {tol!r}\n')
         files.append((f"rosenbrock {tol:g} N", str(f), 5e-5))
-    print(f"\n2. The vehicle: analytic, {duration:g} s, FRA class 6, seed 1, 200 km/h; wall time median of "
-          f"{repeats}; largest relative change of every metric against RK4 at {TIGHT_SUBSTEP:g} s")
+    print(f"\n2. The vehicle: analytic, {duration:g} s, FRA class 6, seed 1, 200 km/h; CPU time median of "
+          f"{repeats} (CPU s); largest relative change against RK4 at {TIGHT_SUBSTEP:g} s")
     for mode in ("passive-on", "semiactive-comfort"):
         ref_sc = scenario(mode, duration, None, TIGHT_SUBSTEP)
         ref = simulate(ref_sc, engine="analytic")
         t_start = min(1.0, 0.5 * duration)
         ref_m = ref.metrics(t_start)
         keys = [k for k, val in ref_m.items() if math.isfinite(val) and val != 0.0]
-        base_wall = None
-        print(f"   {mode}: {len(keys)} metrics")
-        print(f"     {'scheme':<22} {'wall s':>7} {'× real':>7} {'speed-up':>8} {'device s':>8} "
-              f"{'max rel change':>14}  worst metric")
+        table3 = [k for k in ref.rms(t_start) if k in keys]  # Table 3's RMS values
+        base_cpu = None
+        print(f"   {mode}: {len(table3)} Table 3 RMS values, {len(keys) - len(table3)} other metrics "
+              "(comfort indices, …)")
+        print(f"     {'scheme':<22} {'CPU s':>6} {'× real':>7} {'speed-up':>8} {'device s':>8} "
+              f"{'Table 3: max rel change':>24} {'others: max rel change':>24}")
         for name, params_file, substep in files:
             sc = scenario(mode, duration, params_file, substep)
             res = simulate(sc, engine="analytic")  # warm-up (compilation, caches)
-            walls = []
+            cpus = []
             for _ in range(repeats):
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 res = simulate(sc, engine="analytic")
-                walls.append(time.perf_counter() - t0)
-            wall = statistics.median(walls)
-            base_wall = wall if base_wall is None else base_wall
+                cpus.append(time.process_time() - t0)
+            cpu = statistics.median(cpus)
+            base_cpu = cpu if base_cpu is None else base_cpu
             m = res.metrics(t_start)
             rel = {k: abs(m[k] - ref_m[k]) / abs(ref_m[k]) for k in keys}
-            worst = max(rel, key=rel.get)
-            print(f"     {name:<22} {wall:7.3f} {duration / wall:7.1f} {base_wall / wall:8.2f} "
-                  f"{device_time(sc, res):8.3f} {rel[worst]:14.1e}  {worst}", flush=True)
+            t3 = max(table3, key=rel.get)
+            other = max((k for k in keys if k not in table3), key=rel.get)
+            print(f"     {name:<22} {cpu:6.3f} {duration / cpu:7.1f} {base_cpu / cpu:8.2f} "
+                  f"{device_time(sc, res):8.3f} {rel[t3]:9.1e} {t3:<8} {rel[other]:9.1e} {other}", flush=True)
 
 
 def main() -> None:

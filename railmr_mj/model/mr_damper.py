@@ -429,7 +429,7 @@ def _ros_advance(y, z, u, pk, x0, xd0, x1, xd1, v, dt, hint):
         while dt - t > 1e-12 * dt:
             last = h >= dt - t
             hc = dt - t if last else h  # the step tried: the proposal, clipped at the step's end
-            q = math.exp(-0.5 * eta * hc)
+            q = math.exp(-0.5 * eta * hc) if g != 0.0 else 1.0  # settled (u = v): no exp
             rn, zn, fn, err, sens, srev = _ros_step(pk, bw, r, zz, f0, t, hc, dt, x0[j], xd0[j],
                                                     x1[j], xd1[j], v[j], g, q)
             tries += 1
@@ -443,7 +443,9 @@ def _ros_advance(y, z, u, pk, x0, xd0, x1, xd1, v, dt, hint):
                     h = hc * th
                     continue
             ratio = err * sens / tol
-            fac = min(5.0, max(0.2, 0.9 / ratio ** (1.0 / 3.0))) if ratio > 0.0 else 5.0
+            # The next step: 0.9·ratio^(−1/4), within 0.2…5× — the error is O(h³), so the
+            # exponent 1/4 (two square roots, cheaper than a cube root) under-corrects, safely.
+            fac = min(5.0, max(0.2, 0.9 / math.sqrt(math.sqrt(ratio)))) if ratio > 0.0 else 5.0
             if ratio <= 1.0 or forced:
                 t = dt if last else t + hc
                 r, zz, f0 = rn, zn, fn
