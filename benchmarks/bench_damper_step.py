@@ -14,7 +14,7 @@ Two parts, each figure measured in this one run:
 2. **The vehicle** (analytic engine, FRA class 6 at the paper level, seed 1, 200 km/h): Passive
    On and the comfort LQG (``semiactive-comfort``): the process CPU time of ``simulate`` (median
    of ``--repeats``; CPU, not wall, time: this machine is shared) and its ratio to today's scheme
-   at its default 5e-5 s sub-steps, the damper kernels' own wall time replayed alone on the run's
+   at its default 5e-5 s sub-steps, the damper kernels' own CPU time replayed alone on the run's
    deflections, and the largest relative change of Table 3's RMS values and of every other
    metric of the run (the comfort indices, …) against the tight reference: today's RK4 with
    5e-6 s sub-steps.
@@ -156,7 +156,7 @@ def _device_replay(kind, st, pk, x, xd, cmd, dt, nsub, f_rest, U, Uf):  # pragma
 
 
 def device_time(sc, res) -> float:
-    """Wall time (s) of the run's damper kernels alone on its recorded deflections (the second
+    """CPU time (s) of the run's damper kernels alone on its recorded deflections (the second
     of two replays: the first may compile)."""
     dev = sc.make_device()
     x, xd = np.ascontiguousarray(res.deflection), np.ascontiguousarray(res.deflection_rate)
@@ -164,10 +164,10 @@ def device_time(sc, res) -> float:
     U, Uf = np.zeros_like(x), np.zeros_like(x)
     for _ in range(2):
         dev.start(x[0], xd[0])
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         _device_replay(dev.kernel, dev.state, dev.params, x, xd, cmd, sc.dt, dev.nsub, dev.f_rest, U, Uf)
-        wall = time.perf_counter() - t0
-    return wall
+        cpu = time.process_time() - t0
+    return cpu
 
 
 def scenario(mode: str, duration: float, params_file: str | None, substep: float):
@@ -176,7 +176,7 @@ def scenario(mode: str, duration: float, params_file: str | None, substep: float
     return dataclasses.replace(sc, damper_substep=substep)
 
 
-def vehicle(tolerances: list[float], duration: float, repeats: int, tmp: Path) -> None:
+def vehicle(tolerances: list[float], duration: float, repeats: int, tmp: Path, modes: list[str]) -> None:
     files: list[tuple[str, str | None, float]] = [("rk4 5e-5 s (today)", None, 5e-5),
                                                   ("rk4 5e-4 s", None, 5e-4)]
     for tol in tolerances:
@@ -185,7 +185,7 @@ def vehicle(tolerances: list[float], duration: float, repeats: int, tmp: Path) -
         files.append((f"rosenbrock {tol:g} N", str(f), 5e-5))
     print(f"\n2. The vehicle: analytic, {duration:g} s, FRA class 6, seed 1, 200 km/h; CPU time median of "
           f"{repeats} (CPU s); largest relative change against RK4 at {TIGHT_SUBSTEP:g} s")
-    for mode in ("passive-on", "semiactive-comfort"):
+    for mode in modes:
         ref_sc = scenario(mode, duration, None, TIGHT_SUBSTEP)
         ref = simulate(ref_sc, engine="analytic")
         t_start = min(1.0, 0.5 * duration)
@@ -220,13 +220,14 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=10.0, help="simulated s of each vehicle run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--tolerances", default="0.1,0.01,0.001", help="Rosenbrock tolerances (N)")
+    ap.add_argument("--modes", default="passive-on,semiactive-comfort")
     ap.add_argument("--skip-prescribed", action="store_true")
     args = ap.parse_args()
     tolerances = [float(s) for s in args.tolerances.split(",")]
     if not args.skip_prescribed:
         prescribed(tolerances, 0.5)
     with tempfile.TemporaryDirectory() as tmp:
-        vehicle(tolerances, args.duration, args.repeats, Path(tmp))
+        vehicle(tolerances, args.duration, args.repeats, Path(tmp), args.modes.split(","))
 
 
 if __name__ == "__main__":
