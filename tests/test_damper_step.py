@@ -154,3 +154,14 @@ def test_engine_runs_it_close_to_today(runs):
     a, b = rk4.metrics(0.2), ros_.metrics(0.2)
     rel = max(abs(b[k] - a[k]) / abs(a[k]) for k in a if math.isfinite(a[k]) and a[k] != 0)
     assert 0.0 < rel < 1e-4  # another scheme (not the same numbers), the same results
+
+
+def test_mujoco_engine_runs_it_too():
+    """The MuJoCo engine steps the same device kernels (``kernel_advance``): 0.3 s of Passive On
+    with the Rosenbrock scheme ends within 1e-4 of the RK4 damper forces' scale, not equal."""
+    base = RunSpec(mode="passive-on", track="fra6", duration=0.3, seed=1, engine="mujoco").scenario()
+    p = dataclasses.replace(base.params, damper_integrator=DamperIntegratorParams("rosenbrock", 0.01))
+    a = simulate(base, engine="mujoco").force
+    b = simulate(dataclasses.replace(base, params=p), engine="mujoco").force
+    gap = np.max(np.abs(b - a)) / np.max(np.abs(a))
+    assert 0.0 < gap < 1e-4, gap
