@@ -46,6 +46,17 @@ At 12 V any requested count is raised to ≥ 7 sub-steps per millisecond.
 
 Only n = 2 (the paper's value, Spencer et al. 1997) has the closed form; ``pack_params`` rejects
 other exponents.
+
+Opt-in: a step set by accuracy (``[damper_integrator] method = "rosenbrock"``, docs/model.md §3.14)
+--------------------------------------------------------------------------------------------------
+The same scalar ODE in r (z still mapped exactly) through the L-stable Rosenbrock 2(3) pair of
+Shampine & Reichelt (1997; MATLAB's ode23s) with the analytic Jacobian ∂W/∂r = −(α·dz/dr + k0)/
+(c0 + c1), dz/dr = A − b·z², and the analytic ∂W/∂t (``_ros_step``). It is stable at any step, so
+each step is the one its error estimate allows: the estimated local force error c1·|∂W/∂r|·e_r of
+every step is at most the tolerance (N), packed after ``PK_ORDER`` (``pack_params``). A reversal
+inside a step whose one-direction map error would exceed the tolerance ends the step at the
+reversal. ``spencer_advance_rows`` keeps each damper's proposed step in a fourth state row between
+engine steps. The default (no integrator packed) is the RK4 scheme above, its arithmetic unchanged.
 """
 
 from __future__ import annotations
