@@ -37,8 +37,13 @@ from railmr_mj.messages import unknown_name
 from railmr_mj.model.dampers import bingham, bouc_wen, kwok_tanh
 from railmr_mj.model.dampers.drive import recorded_command
 from railmr_mj.model.dampers.library import KERNELS, pack_model
-from railmr_mj.model.mr_damper import (pack_params, rest_force, spencer_advance_rows, spencer_force,
-                                        substep_count)
+from railmr_mj.model.mr_damper import (
+    pack_params,
+    rest_force,
+    spencer_advance_rows,
+    spencer_force,
+    substep_count,
+)
 from railmr_mj.model.params import DamperModelParams, Params
 
 __all__ = [
