@@ -61,8 +61,10 @@ nav:
       - Defaults and track levels: defaults.md
       - Vehicles: vehicles.md
       - Bring your own damper: damper_fit.md
+      - The damper semiactive control needs: damper_map.md
       - Ride comfort: comfort.md
       - Results in pandas and MATLAB: results.md
+      - Running on a cluster: cluster.md
       - Controllers: controllers.md
       - Extending railmr: extending.md
   - Reference:

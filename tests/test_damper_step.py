@@ -9,7 +9,16 @@ import math
 import numpy as np
 import pytest
 
-from railmr_mj.model.mr_damper import PK_ORDER, ROSENBROCK, SpencerDampers, pack_params, spencer_replay
+from railmr_mj.model.mr_damper import (
+    PK_INTEGRATOR,
+    PK_ORDER,
+    PK_TOLERANCE,
+    POLY_ORDER,
+    ROSENBROCK,
+    SpencerDampers,
+    pack_params,
+    spencer_replay,
+)
 from railmr_mj.model.params import (
     DamperIntegratorParams,
     ParamsError,
@@ -56,8 +65,9 @@ def test_default_packing_is_todays():
     assert RK4.shape == (len(PK_ORDER),)
     assert np.array_equal(pack_params(P, DamperIntegratorParams("rk4", 5.0)), RK4)
     pk = ros(0.02)
-    assert pk.shape == (len(PK_ORDER) + 2,) and pk[-2] == ROSENBROCK and pk[-1] == 0.02
+    assert pk.shape == (PK_INTEGRATOR + 2,) and pk[PK_INTEGRATOR] == ROSENBROCK and pk[PK_TOLERANCE] == 0.02
     assert np.array_equal(pk[:len(PK_ORDER)], RK4)
+    assert np.all(pk[len(PK_ORDER):PK_INTEGRATOR] == 0.0) and PK_INTEGRATOR == len(PK_ORDER) + len(POLY_ORDER)
 
 
 def test_damper_integrator_section():
@@ -133,7 +143,7 @@ def test_dissipates_over_a_cycle(volts):
 
 def test_spencer_dampers_wrapper_takes_the_integrator():
     d = SpencerDampers(P, n=2, integrator=DamperIntegratorParams("rosenbrock", 0.01))
-    assert d.pk.shape == (len(PK_ORDER) + 2,)
+    assert d.pk.shape == (PK_INTEGRATOR + 2,)
     d.reset(0.0, 12.0)
     d.step([0.0, 0.0], [0.05, -0.05], [2.5e-5, -2.5e-5], [0.05, -0.05], 12.0, DT)
     f = d.force([2.5e-5, -2.5e-5], [0.05, -0.05])

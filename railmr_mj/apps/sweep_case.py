@@ -14,16 +14,30 @@ import traceback
 from pathlib import Path
 from typing import Any, Sequence
 
+from railmr_mj.analysis import comfort_lateral
 from railmr_mj.analysis.comfort import comfort_block
-from railmr_mj.analysis.comfort import notes as comfort_notes
+from railmr_mj.analysis.comfort import notes as vertical_notes
 from railmr_mj.analysis.metrics import metric_units, rms_group
 from railmr_mj.apps.run_args import CommandError, parse_run_command
 from railmr_mj.apps.sweep_spec import Case, SweepError, _sha256_file
 from railmr_mj.manifest import manifest
-from railmr_mj.model.params import load_params
+from railmr_mj.model.params import Params
+from railmr_mj.sim.runspec import RunSpec
+from railmr_mj.sim.scenario import Result, Scenario
 from railmr_mj.sim.simulate import simulate
 
-__all__ = ["simulate_case", "execute_case", "replay"]
+__all__ = ["simulate_case", "prepare_case", "execute_case", "summary_outcome", "replay", "comfort_notes"]
+
+
+def comfort_notes(span: float, result: Result) -> list[str]:
+    """The comfort notes of a run evaluated over ``span`` s (``railmr run``'s and a sweep's
+    ``comfort_notes``): the vertical ones, and with a lateral acceleration (the full model) the
+    lateral ones instead of the note that there is none."""
+    notes = vertical_notes(span)
+    if result.lateral is None:
+        return notes
+    # The full model has the lateral part whose absence the first vertical note states.
+    return notes[1:] + comfort_lateral.lateral_notes(span)
 
 
 def simulate_case(case: Case):
@@ -32,10 +46,34 @@ def simulate_case(case: Case):
     Returns (Result, Params used, every registered metric, t_start) (``tests/test_sweep.py``
     also checks the RMS values against ``railmr run --json`` bit for bit).
     """
-    spec = case.runspec()
-    params = spec.load_params()
-    res = simulate(spec.scenario(params), engine=spec.engine, progress=False)
+    spec, params, scenario = prepare_case(case)
+    res = simulate(scenario, engine=spec.engine, progress=False)
     return res, params, res.metrics(t_start=spec.t_start), spec.t_start
+
+
+def prepare_case(case: Case) -> tuple[RunSpec, Params, Scenario]:
+    """The case's RunSpec, the Params it uses and its Scenario, built as ``railmr run`` builds
+    them (what :func:`simulate_case` runs, and :mod:`railmr_mj.apps.sweep_batch` batches)."""
+    _check_track_file(case)
+    spec = case.runspec()
+    params = spec.load_params()  # refuses a parameter file whose values differ from the plan's
+    return spec, params, spec.scenario(params)
+
+
+def _check_track_file(case: Case) -> None:
+    """A CSV track must be the file the sweep was planned with: on a cluster a worker reads it
+    at the client's path, and a copy that differs (or an edit during the sweep) would give
+    another run under the same id."""
+    if case.track_sha256 is None:
+        return
+    try:
+        digest = _sha256_file(Path(case.track))
+    except OSError as exc:
+        raise SweepError(f"track file {case.track} cannot be read here ({exc.strerror or exc}): "
+                         "every worker needs the sweep's files at the same paths") from None
+    if digest != case.track_sha256:
+        raise SweepError(f"track file {case.track} differs from the one the sweep was planned with "
+                         f"(SHA-256 {digest[:12]}…, planned {case.track_sha256[:12]}…)")
 
 
 def _failure(case: Case, exc: Exception, base: dict[str, Any], wall: float) -> dict[str, Any]:
@@ -64,12 +102,18 @@ def execute_case(case_dict: dict[str, Any]) -> dict[str, Any]:
         res, params, metrics, t_start = simulate_case(case)
     except Exception as exc:  # a failed run is data: record it, let the others go on
         return _failure(case, exc, base, time.perf_counter() - start)
-    wall = time.perf_counter() - start
+    return summary_outcome(case, base, res, params, metrics, t_start, time.perf_counter() - start)
+
+
+def summary_outcome(case: Case, base: dict[str, Any], res: Result, params: Params,
+                    metrics: dict[str, float], t_start: float, wall: float) -> dict[str, Any]:
+    """The content of a finished run's ``summary.json``: ``base`` (run id, parameters, replay)
+    and the run's metrics, comfort block, notes and manifest; ``wall`` the run's wall time (s)."""
     man = manifest(case.to_dict(), case.engine, params, case.seed, res.meta["n_steps"], case.dt,
                    case.command(), wall)
     return {**base, "status": "ok", "rms": rms_group(metrics), "metrics": metrics,
             "units": metric_units(metrics), "comfort": comfort_block(metrics),
-            "comfort_notes": comfort_notes(res.t[-1] - t_start), "rms_from_s": t_start, "speed_m_s": params.vehicle.V,
+            "comfort_notes": comfort_notes(res.t[-1] - t_start, res), "rms_from_s": t_start, "speed_m_s": params.vehicle.V,
             "profile": res.meta.get("profile"), "wall_time_s": wall, "manifest": man}
 
 
@@ -94,8 +138,8 @@ def replay(command: Sequence[str]) -> dict[str, Any]:
                 engine=spec.engine, dt=float(spec.dt), params=params_path,
                 settle=float(spec.settle), wheelset_input=spec.wheelset_input,
                 sensor_noise=float(spec.sensor_noise),
-                params_sha256=spec.params_sha256 or load_params(params_path, damper=spec.damper,
-                                                                vehicle=spec.vehicle).digest(),
+                params_sha256=spec.params_sha256 or spec.file_params(params_path).digest(),
                 track_sha256=track_sha, device=spec.device, damper=spec.damper,
-                length_unit=spec.length_unit, vehicle=spec.vehicle)
+                length_unit=spec.length_unit, vehicle=spec.vehicle, device_band=spec.device_band,
+                model=spec.model)
     return execute_case(case.to_dict())

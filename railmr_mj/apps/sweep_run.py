@@ -30,7 +30,7 @@ from railmr_mj.apps.study_folder import (
     mismatch_message,
     move_aside,
 )
-from railmr_mj.apps.sweep_case import execute_case
+from railmr_mj.apps.sweep_batch import BATCH_SIZE, batches, execute_cases
 from railmr_mj.apps.sweep_dask import run_dask
 from railmr_mj.apps.sweep_files import (
     atomic_write,
@@ -46,7 +46,7 @@ from railmr_mj.apps.sweep_pool import run_pool
 from railmr_mj.apps.sweep_spec import Case, SweepError, SweepSpec
 from railmr_mj.manifest import manifest
 from railmr_mj.messages import one_line, unknown_name
-from railmr_mj.model.params import ParamsError, load_params
+from railmr_mj.model.params import ParamsError
 from railmr_mj.model.track import TrackError
 
 __all__ = ["SweepReport", "run_sweep", "run_cases", "preflight", "MAX_WORKERS_PER_CORE"]
@@ -94,6 +94,7 @@ def run_sweep(
               progress: bool = True,
               retry_failed: bool = True,
               existing: str = "refuse",
+              batch_size: int = BATCH_SIZE,
               ) -> SweepReport:
     """Run every case of ``spec`` not finished yet; write per-run files and the results table.
 
@@ -118,50 +119,63 @@ def run_sweep(
         refuse it (:class:`~railmr_mj.apps.study_folder.StudyMismatch`, naming the differing
         keys), add this sweep to it (the table lists the runs of both), or move it into
         ``out/previous-<time>/`` first (:mod:`railmr_mj.apps.study_folder`).
+    batch_size : int
+        Most runs stepped together (:mod:`railmr_mj.apps.sweep_batch`, default
+        :data:`~railmr_mj.apps.sweep_batch.BATCH_SIZE`): runs of one vehicle, the analytic engine
+        and one duration are batched on each worker, with the files of single runs; a batch's
+        runs are written when it ends, so an interruption loses at most the batches in flight.
+        1: every run alone.
     """
     out = Path(out)
     _backend(dask_scheduler, workers, 1)  # a bad --workers fails before any file is written
+    _check_batch_size(batch_size)
     if existing not in EXISTING:
         raise SweepError(unknown_name("existing", existing, EXISTING))
     with folder_lock(out):
         cases, table_cases = _start(spec, out, existing)  # checked by preflight there
-        return _run_locked(cases, out, workers, dask_scheduler, progress, retry_failed, table_cases, {})
+        return _run_locked(cases, out, workers, dask_scheduler, progress, retry_failed, table_cases, {},
+                           batch_size)
 
 
 def run_cases(cases: list[Case], out: str | Path, workers: int | None = None,
               dask_scheduler: str | None = None, progress: bool = True,
               retry_failed: bool = True, table_cases: list[Case] | None = None,
-              labels: Mapping[str, str] | None = None) -> SweepReport:
+              labels: Mapping[str, str] | None = None, batch_size: int = BATCH_SIZE) -> SweepReport:
     """Run the given cases not finished yet into ``out/runs/<id>/`` and write the results
     table (the engine of :func:`run_sweep`, for callers that build their own cases, such as
     ``railmr compare``); the arguments are :func:`run_sweep`'s. The table has one row per
     case of ``table_cases`` (default ``cases``); ``labels`` maps run ids to the label of their
     table row's mode column (default the case's registered mode). The folder is locked for the call
     (:mod:`railmr_mj.apps.folder_lock`) and every case is checked before the first run."""
+    _check_batch_size(batch_size)
     with folder_lock(out):
         preflight(cases)
         return _run_locked(cases, Path(out), workers, dask_scheduler, progress, retry_failed,
-                           cases if table_cases is None else table_cases, labels or {})
+                           cases if table_cases is None else table_cases, labels or {}, batch_size)
 
 
 def _run_locked(cases: list[Case], out: Path, workers: int | None, dask_scheduler: str | None,
                 progress: bool, retry_failed: bool, table_cases: list[Case],
-                labels: Mapping[str, str]) -> SweepReport:
+                labels: Mapping[str, str], batch_size: int) -> SweepReport:
     start = time.perf_counter()
     (out / "runs").mkdir(parents=True, exist_ok=True)
     pending = [c for c in cases if not is_finished(out, c, retry_failed)]
     skipped = len(cases) - len(pending)
     backend, workers = _backend(dask_scheduler, workers, len(pending))
+    # Dask: at least two batches per worker of a LocalCluster's two (a remote cluster's size is
+    # not known here; its batches still spread over its workers).
+    jobs = batches(pending, batch_size, 4 if dask_scheduler is not None else workers)
     prog = _Progress(out, len(cases), skipped, progress)
     try:
         if pending:
             if dask_scheduler is not None:
-                run_dask(pending, dask_scheduler, prog.done, prog.lost)
+                run_dask(jobs, dask_scheduler, prog.done, prog.lost)
             elif workers == 1:
-                for c in pending:
-                    prog.done(c, execute_case(c.to_dict()))
+                for job in jobs:
+                    for c, outcome in zip(job, execute_cases([c.to_dict() for c in job])):
+                        prog.done(c, outcome)
             else:
-                run_pool(pending, workers, prog.done, prog.lost)
+                run_pool(jobs, workers, prog.done, prog.lost)
     finally:
         prog.bar.close()
         table = [table_row(c, run_folder(out, c), out, labels.get(c.run_id)) for c in table_cases]
@@ -173,6 +187,12 @@ def _run_locked(cases: list[Case], out: Path, workers: int | None, dask_schedule
                        completed=prog.counts["ok"], failed=prog.counts["failed"], missing=missing,
                        results_csv=csv_path, results_parquet=pq_path,
                        wall_time=time.perf_counter() - start, rows=rows)
+
+
+def _check_batch_size(batch_size: int) -> None:
+    """A batch size below 1 fails before any file is written."""
+    if not (isinstance(batch_size, int) and batch_size >= 1):
+        raise SweepError(f"batch_size must be a whole number ≥ 1, got {batch_size!r}")
 
 
 def _group_key(c: Case) -> tuple:
@@ -216,7 +236,7 @@ def _start(spec: SweepSpec, out: Path, existing: str) -> tuple[list[Case], list[
     (out / "runs").mkdir(parents=True, exist_ok=True)
     ids = {c.run_id for c in cases}
     table = [c for c in previous_cases(out) if c.run_id not in ids] + cases
-    params = load_params(spec.params, damper=spec.damper, vehicle=spec.vehicle)
+    params = spec.file_params()  # the full vehicle's own with model full
     sweep_man = manifest(spec.to_dict(), spec.engine, params, None, None, spec.dt, None, None)
     atomic_write(out / "sweep.json", json.dumps(
         {"spec": spec.to_dict(), "runs": [c.run_id for c in cases], "manifest": sweep_man,
@@ -243,7 +263,9 @@ def _recorded_specs(out: Path, new: dict[str, Any], existing: str) -> list[dict[
         raise StudyMismatch(f"{out} holds a comparison (compare_spec.json), not a sweep; nothing was "
                             f"run. Give --replace to move it aside into {out}/previous-<time>/, or "
                             "another --out")
-    raise StudyMismatch(mismatch_message(out, "sweep", differing_keys(specs[-1], new, _SHOWN),
+    # A vertical sweep's spec has no model key (SweepSpec.to_dict): name it in the message.
+    old_spec, new_spec = ({"model": "vertical", **s} for s in (specs[-1], new))
+    raise StudyMismatch(mismatch_message(out, "sweep", differing_keys(old_spec, new_spec, _SHOWN),
                                          " (the table then lists the runs of both)"))
 
 

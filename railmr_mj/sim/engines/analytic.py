@@ -11,7 +11,7 @@ runs inside the compiled loop.
 from __future__ import annotations
 
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -32,7 +32,7 @@ from railmr_mj.model.analytic import (
 )
 from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.model.track_lateral import lateral_wheelset_inputs
-from railmr_mj.model.vehicle import Y_AXIS, Z_AXIS, Attachment, Vehicle
+from railmr_mj.model.vehicle import Y_AXIS, Z_AXIS, Attachment, Dof, Vehicle
 from railmr_mj.model.vehicle_full import FullVehicleParams, full_vehicle
 from railmr_mj.model.vehicle_kinematics import attachment_rows, dof_index, rotation_row
 from railmr_mj.model.wheel_rail import wheelset_creep_matrices
@@ -40,11 +40,13 @@ from railmr_mj.sim.control_port import ControlPort, progress_bar
 from railmr_mj.sim.control_step import control_step
 from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_PYTHON, kernel_advance, kernel_force
 from railmr_mj.sim.engine_registry import register_engine
-from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
+from railmr_mj.sim.engines.analytic_lateral import lateral_plant, lateral_setup, run_devices
+from railmr_mj.sim.scenario import MODELS, POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 from railmr_mj.vocabulary import PASSENGER_POINTS
 
 __all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers",
-           "Outputs", "outputs", "FullPlant", "full_plant", "lateral_input_columns"]
+           "Outputs", "outputs", "FullPlant", "full_plant", "lateral_input_columns",
+           "full_diverged_detail"]
 
 
 def discretize_foh(A: np.ndarray, Bu: np.ndarray, Bw: np.ndarray, dt: float):
@@ -176,7 +178,8 @@ def outputs(sc: Scenario, ss) -> Outputs:
                    np.ascontiguousarray(Cs @ ss.H), np.ascontiguousarray(Sx), Cs, P, F)
 
 
-@register_engine("analytic", "exact FOH state-space stepping of docs/model.md §1.6 (compiled)")
+@register_engine("analytic", "exact FOH state-space stepping of docs/model.md §1.6 (compiled)",
+                 models=MODELS)
 def run(sc: Scenario, progress: bool = False) -> Result:
     """Simulate ``sc`` on the analytic engine; see :class:`railmr_mj.sim.scenario.Result`.
 
@@ -428,13 +431,15 @@ def full_plant(params: FullVehicleParams, config: str, wheelset_input: str) -> F
                      np.ascontiguousarray(mat.Fu.T), order, rows, _contact_blocks(vehicle, speed))
 
 
-def _diverged_detail(vehicle: Vehicle, state: np.ndarray, n: int, speed: float) -> str:
-    """The worst coordinate of a full-vehicle state against its bound, named (one line)."""
+def full_diverged_detail(dofs: Sequence[Dof], state: np.ndarray, speed: float) -> str:
+    """The worst coordinate of a full-vehicle state [q; q̇; …] (q in the order of ``dofs``)
+    against its bound, named (one line); shared with the MuJoCo engine's full run."""
+    n = len(dofs)
     limits = np.r_[np.full(n, POSITION_LIMIT), np.full(n, RATE_LIMIT)]
     x = state[:2 * n]
     ratio = np.where(np.isfinite(x), np.abs(x) / limits, np.inf)
     worst = int(np.argmax(ratio))
-    dof = vehicle.free_dofs[worst % n]
+    dof = dofs[worst % n]
     unit = ("m" if dof.kind == "slide" else "rad") + ("/s" if worst >= n else "")
     what = dof.label + (" rate" if worst >= n else "")
     return (f"{what} = {float(x[worst]):.4g} {unit} (limit {limits[worst]:g} {unit} or non-finite): "
@@ -448,7 +453,9 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     :class:`FullPlant`'s state; then its Result (docs/model.md §11.7)."""
     start = time.perf_counter()
     p = sc.params
-    plant = full_plant(FullVehicleParams(p, sc.lateral), sc.config, sc.wheelset_input)
+    setup = lateral_setup(sc)  # None: the passive lateral positions (the run as it always was)
+    params = FullVehicleParams(p, sc.lateral if setup is None else setup.lateral)
+    plant = full_plant(params, sc.config, sc.wheelset_input)
     ss, S = plant.ss, plant.S
     n = S.shape[1]
     T, dt = sc.n_steps, sc.dt
@@ -476,29 +483,44 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     select[9:, n:2 * n] = rows9
     out = Outputs(np.ascontiguousarray(rows9 @ ss.Co), np.ascontiguousarray(rows9 @ ss.D),
                   np.ascontiguousarray(rows9 @ ss.H), select, rows9, np.zeros((4, n)), None)
-    ctl = port.compiled_loop()
+    trace, inputs = None, None
     try:
-        if ctl is None:
-            _loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)
+        if setup is not None:  # devices in the lateral positions (analytic_lateral.py)
+            minv = np.linalg.inv(assemble_rolling(plant.vehicle, p.vehicle.V).matrices.M)
+            lp = lateral_plant(params, plant.vehicle, ss, minv)
+            disc = discretize_foh(ss.A, lp.B, ss.G, dt)
+            trace = run_devices(sc, setup, lp, ss, disc, plant.outputs[9:14], (S, dev, port, out),
+                                t, X, U, Uf, W)
+            inputs = (np.hstack([U, trace.force]), lp.D)
         else:
-            _loop_compiled_control(sc, out, S, t, X, U, Uf, W, disc, dev, ctl, progress)
+            ctl = port.compiled_loop()
+            if ctl is None:
+                _loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)
+            else:
+                _loop_compiled_control(sc, out, S, t, X, U, Uf, W, disc, dev, ctl, progress)
     except SimulationDiverged as exc:
-        detail = _diverged_detail(plant.vehicle, exc.state, n, p.vehicle.V)
+        detail = full_diverged_detail(plant.vehicle.free_dofs, exc.state, p.vehicle.V)
         raise SimulationDiverged(exc.t, exc.state, "check the speed, the track level and the "
                                  "parameters", detail=detail) from None
     port.finish()
-    return _full_result(sc, plant, t, X, U, Uf, W, w1, y_rail, dev, port,
-                        time.perf_counter() - start)
+    res = _full_result(sc, plant, t, X, U, Uf, W, w1, y_rail, dev, port,
+                       time.perf_counter() - start, inputs)
+    if trace is not None:
+        res.meta["lateral_devices"] = f"{setup.lateral.devices.devices}: {trace.device}, {trace.law}"
+        res.meta["lateral_device_trace"] = trace
+    return res
 
 
 def _full_result(sc: Scenario, plant: FullPlant, t, X, U, Uf, W, w1, y_rail, dev, port,
-                 wall: float) -> Result:
-    """The Result of a finished full-vehicle run (fields of :class:`Result`)."""
+                 wall: float, inputs: tuple | None = None) -> Result:
+    """The Result of a finished full-vehicle run (fields of :class:`Result`); ``inputs`` =
+    (every input u (T+1, 4 + m), its D) of a run with lateral devices (their forces reach q̈)."""
     ss, S = plant.ss, plant.S
     n = S.shape[1]
     q, qd = X[:, :n], X[:, n:2 * n]
     rows = plant.outputs
-    y = X @ (rows @ ss.Co).T + U @ (rows @ ss.D).T + W @ (rows @ ss.H).T
+    u_all, d_all = (U, ss.D) if inputs is None else inputs
+    y = X @ (rows @ ss.Co).T + u_all @ (rows @ d_all).T + W @ (rows @ ss.H).T
     qdd, lateral, passenger = y[:, :9], y[:, 9:14], y[:, 14:18]
     centre = 0.5 * (y_rail[:, 0::2] + y_rail[:, 1::2])  # (T, 4) track centreline under each wheelset
     creep = np.empty((len(t), 4))
