@@ -20,6 +20,7 @@ An import inside ``if TYPE_CHECKING:`` never runs and is not counted.
 from __future__ import annotations
 
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -199,16 +200,23 @@ def test_a_run_spec_loads_neither_analysis_nor_reproduction():
     assert {"model", "sim"} <= loaded and not loaded & {"analysis", "reproduction", "apps"}
 
 
-def _definers(name: str) -> list[str]:
-    """Modules that assign ``name`` at module level (an import of it is not a definition)."""
-    out = []
+@functools.cache
+def _assigned() -> dict[str, frozenset[str]]:
+    """Module → the names it assigns at module level (each file parsed once per test run)."""
+    out = {}
     for mod, path in _modules().items():
+        names = set()
         for node in ast.parse(path.read_text()).body:
             targets = node.targets if isinstance(node, ast.Assign) else \
                 [node.target] if isinstance(node, ast.AnnAssign) else []
-            if any(isinstance(t, ast.Name) and t.id == name for t in targets):
-                out.append(mod)
+            names.update(t.id for t in targets if isinstance(t, ast.Name))
+        out[mod] = frozenset(names)
     return out
+
+
+def _definers(name: str) -> list[str]:
+    """Modules that assign ``name`` at module level (an import of it is not a definition)."""
+    return [mod for mod, names in _assigned().items() if name in names]
 
 
 @pytest.mark.slow

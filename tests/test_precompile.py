@@ -21,11 +21,14 @@ def test_warm_runs_cover_every_mode_on_every_engine_and_the_other_paths():
     for path in ("port", "python"):
         assert {r.mode for r in runs if r.path == path} == controlled and "passive" not in controlled
     assert [r for r in runs if r.path == "batch"] == [precompile.WarmRun("analytic", "passive", "batch")]
+    assert [r for r in runs if r.path == "full"] == [precompile.WarmRun("analytic", "lateral-skyhook", "full"),
+                                                     precompile.WarmRun("mujoco", "passive-on", "full")]
     # With several jobs, the two slowest families go first, on different processes.
     assert [r.mode for r in runs[:2]] == ["semiactive", "skyhook"]
 
 
-@pytest.mark.parametrize("path", precompile.PATHS)
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p == "full" else p
+                                  for p in precompile.PATHS])  # the full vehicle's set-up: ~2 s
 def test_a_warm_run_runs_on_its_engine_along_its_path(path):
     """(A warm run that silently ran the analytic engine left the MuJoCo kernels to the tests.)"""
     engine = "analytic" if path == "batch" else "mujoco"

@@ -1,6 +1,5 @@
 """Cross-validation of the engines (railmr validate): every check, paper and changed vehicle."""
 
-import json
 
 import numpy as np
 import pytest
@@ -65,9 +64,10 @@ def test_eigenvalue_matching_and_nan_fails():
 
 
 @pytest.mark.slow
-def test_cli_json_and_exit_code(warm_railmr):
-    proc = warm_railmr("validate", "--json", "--duration", "2")
-    assert proc.rc == 0, proc.err
-    out = json.loads(proc.out)
+def test_cli_json_and_exit_code(paper_validation):
+    """``railmr validate --json`` as the command line runs it (the session's one validation,
+    tests/artefacts.py): exit 0 and a JSON report whose checks carry their numbers."""
+    assert paper_validation.code == 0
+    out = paper_validation.report
     assert out["passed"] is True
     assert {"name", "value", "tolerance", "passed"} <= set(out["checks"][0])

@@ -48,7 +48,8 @@ _WARM_NOISE = 0.01  # m/s²: any non-zero sensor noise sends the control step th
 # How a warm run calls its kernels: the engine's compiled loop; the control step called from
 # the control port (with sensor noise); the controller's Python ``step`` calling its law kernel
 # (``Scenario(compiled_control=False)``); the batched analytic engine (analytic_batch).
-PATHS = ("compiled", "port", "python", "batch")
+PATHS = ("compiled", "port", "python", "batch", "full")
+_FULL_MODE = {"analytic": "lateral-skyhook", "mujoco": "passive-on"}  # the warm full runs' modes
 
 
 @dataclass(frozen=True)
@@ -74,14 +75,18 @@ def warm_runs(modes: list[str], engines: list[str]) -> list[WarmRun]:
     runs += [WarmRun(e, m) for m in ordered[len(first):] for e in engines]
     controlled = [m for m in ordered if MODES[m].factory is not None]
     runs += [WarmRun(engines[0], m, path) for path in ("port", "python") for m in controlled]
-    return runs + [WarmRun(engines[0], "passive", "batch")]
+    runs += [WarmRun(engines[0], "passive", "batch")]
+    # The full vehicle's own kernels: the lateral devices' compiled segment (a lateral law) and,
+    # on MuJoCo, the compiled creep callback.
+    return runs + [WarmRun(e, _FULL_MODE[e], "full") for e in engines if e in _FULL_MODE]
 
 
 def warm_results(run: WarmRun) -> list[Result]:
     """Simulate ``run`` for a fraction of a second on its engine, and its metrics: every kernel
     it calls compiles (or loads from the cache)."""
     spec = RunSpec(mode=run.mode, track="fra5", duration=_WARM_DURATION, settle=_WARM_SETTLE,
-                   engine=run.engine, sensor_noise=_WARM_NOISE if run.path == "port" else 0.0)
+                   engine=run.engine, sensor_noise=_WARM_NOISE if run.path == "port" else 0.0,
+                   model="full" if run.path == "full" else "vertical")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a run this short is meant to be short
         scenario = spec.scenario()
