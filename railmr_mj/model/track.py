@@ -77,6 +77,7 @@ from railmr_mj.model.params import PeriodicTrackParams, VehicleParams
 __all__ = [
     "LinePair",
     "random_line_pair",
+    "check_columns_plausible",
     "TrackError",
     "SPECTRA",
     "spectrum_psd",
@@ -717,20 +718,32 @@ def check_csv_plausible(path: str | Path, rows_m: np.ndarray, length_unit: str =
     Slopes come first: heights in millimetres against distances in metres are off in both,
     and only the slope says which mix it is.
     """
+    check_columns_plausible(path, rows_m[:, 0], rows_m[:, 1:], MAX_CSV_SLOPE, MAX_CSV_AMPLITUDE,
+                            length_unit, ("rail slopes", "heights", "rail heights",
+                                          "all three columns, so give them in one unit"))
+
+
+def check_columns_plausible(path: str | Path, distance: np.ndarray, values: np.ndarray,
+                            max_slope: float, max_amplitude: float, length_unit: str,
+                            words: tuple[str, str, str, str]) -> None:
+    """Refuse columns ``values`` (m, against ``distance`` in m) steeper than ``max_slope`` (m/m)
+    or larger than ``max_amplitude`` (m), slopes first, in one line naming units as the likely
+    cause. ``words``: (the slopes, the values, the values with their noun, what --length-unit
+    applies to), so that heights and lateral positions are each named as what they are."""
+    slopes, things, named, applies = words
     name = Path(path).name
-    z = rows_m[:, 1:]
-    slope = float(np.max(np.abs(np.diff(z, axis=0)) / np.diff(rows_m[:, 0])[:, None]))
-    if slope > MAX_CSV_SLOPE:
+    slope = float(np.max(np.abs(np.diff(values, axis=0)) / np.diff(distance)[:, None]))
+    if slope > max_slope:
         raise TrackError(
-            f"{name}: rail slopes up to {100 * slope:.3g} % between rows, beyond any rail "
-            f"irregularity ({100 * MAX_CSV_SLOPE:g} %): the heights look like millimetres against "
-            f"distances in metres; --length-unit applies to all three columns, so give them in one unit")
-    amplitude = float(np.max(np.abs(z)))
-    if amplitude > MAX_CSV_AMPLITUDE:
+            f"{name}: {slopes} up to {100 * slope:.3g} % between rows, beyond any rail "
+            f"irregularity ({100 * max_slope:g} %): the {things} look like millimetres against "
+            f"distances in metres; --length-unit applies to {applies}")
+    amplitude = float(np.max(np.abs(values)))
+    if amplitude > max_amplitude:
         hint = ("looks like millimetres: pass --length-unit mm" if length_unit == "m" else
                 f"even read in {length_unit}: check the file's units")
-        raise TrackError(f"{name}: rail heights up to {amplitude:.4g} m, beyond any rail irregularity "
-                         f"({MAX_CSV_AMPLITUDE:g} m); the file {hint}")
+        raise TrackError(f"{name}: {named} up to {amplitude:.4g} m, beyond any rail irregularity "
+                         f"({max_amplitude:g} m); the file {hint}")
 
 
 def csv_profile(path: str | Path, vehicle: VehicleParams | None = None, level: float = 1.0,

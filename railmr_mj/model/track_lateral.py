@@ -79,6 +79,7 @@ from railmr_mj.model.track import (
     _check_spectrum,
     _HermiteGrid,
     _nonneg,
+    check_columns_plausible,
     check_csv_plausible,
     csv_table_m,
     random_line_pair,
@@ -435,20 +436,10 @@ def check_csv_lateral_plausible(path: str | Path, table_m: np.ndarray, length_un
     """Refuse lateral columns (table columns 3, 4, m) no rail irregularity has: positions above
     :data:`MAX_CSV_LATERAL_AMPLITUDE` or slopes above :data:`MAX_CSV_LATERAL_SLOPE`, naming
     units as the likely cause (one line), as ``track.check_csv_plausible`` does for heights."""
-    name = Path(path).name
-    y = table_m[:, 3:5]
-    slope = float(np.max(np.abs(np.diff(y, axis=0)) / np.diff(table_m[:, 0])[:, None]))
-    if slope > MAX_CSV_LATERAL_SLOPE:
-        raise TrackError(
-            f"{name}: lateral rail slopes up to {100 * slope:.3g} % between rows, beyond any rail "
-            f"irregularity ({100 * MAX_CSV_LATERAL_SLOPE:g} %): the lateral positions look like "
-            f"millimetres against distances in metres; --length-unit applies to all columns")
-    amplitude = float(np.max(np.abs(y)))
-    if amplitude > MAX_CSV_LATERAL_AMPLITUDE:
-        hint = ("looks like millimetres: pass --length-unit mm" if length_unit == "m" else
-                f"even read in {length_unit}: check the file's units")
-        raise TrackError(f"{name}: lateral rail positions up to {amplitude:.4g} m, beyond any rail "
-                         f"irregularity ({MAX_CSV_LATERAL_AMPLITUDE:g} m); the file {hint}")
+    check_columns_plausible(path, table_m[:, 0], table_m[:, 3:5], MAX_CSV_LATERAL_SLOPE,
+                            MAX_CSV_LATERAL_AMPLITUDE, length_unit,
+                            ("lateral rail slopes", "lateral positions", "lateral rail positions",
+                             "all columns"))
 
 
 def csv_lateral_profile(path: str | Path, vehicle: VehicleParams | None = None, level: float = 1.0,
