@@ -1,17 +1,23 @@
 """Hyperbolic-tangent MR damper of Kwok et al. (2006) (docs/model.md §3.10).
 
-    F = c(u)·ẋ + k(u)·x + α(u)·tanh(β·ẋ + δ·S(x)) + f0,    S(x) = tanh(x/x_eps)           (N)
+    F = c(u)·ẋ + k(u)·x + α(u)·z + f0,   z = tanh(β·ẋ + δ·S(x)),   S(x) = tanh(x/x_eps)   (N)
     c = c_a + c_b·u,  k = k_a + k_b·u,  α = alpha_a + alpha_b·u
 
 Kwok, Ha, Nguyen, Li & Samali (2006), "A novel hysteretic model for magnetorheological fluid
 dampers and parameter identification using particle swarm optimization", Sens. Actuators A 132,
-441–451, write z = tanh(β·ẋ + δ·sgn(x)) (the form as recalled: the paper's text could not be
-retrieved here to check it, docs/model.md §3.10): the hysteresis is the shift δ of the tanh
-between the two halves of the stroke. Their c, k, α depend on the coil current; here they are linear in
-the drive u (V or A, ``drive.py``), in the style of Spencer's Table 1; β and δ are constants.
-sgn(x) is smoothed as tanh(x/x_eps) (x_eps ≪ the stroke) so that the force is Lipschitz in x;
-x_eps → 0 is the published form. x (m) is the deflection from the static equilibrium,
-ẋ (m/s) its rate. No internal state; the drive filter is exact, so the scheme is exact.
+441–451: F = c·ẋ + k·x + α·z + f0 with z = tanh(β·ẋ + δ·sgn(x)) — c the viscous coefficient, k
+the stiffness, α the scale of the hysteretic force, β the slope of the tanh in velocity, δ its
+shift between the two halves of the stroke, f0 the force offset. This form is **not verified
+against the paper's text**: neither the paper nor a restatement showing its equations could be
+read here (searched 2026-12-21, docs/model.md §3.10), so it stands as recalled. What is checked
+instead is the sign convention: with δ > 0 the hysteretic term at a given ẋ > 0 is lower
+while x < 0 (the accelerating half of a stroke from −A) than while x > 0, as the Bouc–Wen term
+α·z of the paper damper is (§3.10). Their c, k, α depend on the coil current; here they are
+linear in the drive u (V or A, ``drive.py``), in the style of Spencer's Table 1; β and δ are
+constants. sgn(x) is smoothed as tanh(x/x_eps) (x_eps ≪ the stroke) so that the force is
+Lipschitz in x; x_eps → 0 is the published form. x (m) is the deflection from the static
+equilibrium, ẋ (m/s) its rate. No internal state; the drive filter is exact, so the scheme is
+exact.
 """
 
 from __future__ import annotations
