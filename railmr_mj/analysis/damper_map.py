@@ -11,6 +11,10 @@ damper at the grid point, c_eq = F_rms² / (−P̄), F_rms the RMS damper force 
 power the dampers deliver (``rms_damper_force``, ``damper_power``; P̄ < 0 dissipates). It is the
 viscous damper that gives the same RMS force and dissipates the same power at those rates
 (for a viscous damper F = −c·δ̇ it is c exactly).
+
+A band may have a **response time** τ (s): the device's coefficient c follows the instantaneous
+band device's c_cmd through a first-order lag, dc/dt = (c_cmd − c)/τ, c in [c_Off, c_On], force
+−c·δ̇ (``sim/devices.semiactive_lag``); the map then has a τ axis (``parse_response_times``).
 """
 
 from __future__ import annotations
@@ -20,9 +24,11 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["parse_axis", "equivalent_damping", "gain_pct", "zero_crossing", "interpolate"]
+__all__ = ["parse_axis", "parse_response_times", "equivalent_damping", "gain_pct", "zero_crossing",
+           "interpolate"]
 
 MAX_AXIS_POINTS = 100  # one axis of the band grid: beyond this a map is a mistake, not a study
+MAX_RESPONSE_TIMES = 10  # the τ axis: a map (a run per band and seed) per value
 
 
 def parse_axis(text: str, flag: str) -> tuple[float, ...]:
@@ -50,6 +56,28 @@ def parse_axis(text: str, flag: str) -> tuple[float, ...]:
     if n > 1 and a == b:
         raise ValueError(f"{flag} {text}: N > 1 values of one c (give N = 1, or A < B)")
     return tuple(float(x) for x in np.linspace(a, b, n))
+
+
+def parse_response_times(text: str, flag: str = "--response-time") -> tuple[float, ...]:
+    """``S[,S…]``: the response times τ (s) of the map's τ axis, ascending, with τ = 0 (the
+    instantaneous device, the map without a response time) always on it.
+
+    ValueError, one line, for a value that is not a number, negative, NaN or infinite, or more
+    than :data:`MAX_RESPONSE_TIMES` values.
+    """
+    values = []
+    for part in str(text).split(","):
+        try:
+            tau = float(part)
+        except ValueError:
+            raise ValueError(f"{flag} takes response times S[,S…] in s, got {text!r}") from None
+        if not (math.isfinite(tau) and tau >= 0.0):
+            raise ValueError(f"{flag} {text}: a response time must be a finite number >= 0 s, got {part.strip()}")
+        values.append(tau + 0.0)  # −0 is 0
+    axis = tuple(sorted(set(values) | {0.0}))
+    if len(axis) > MAX_RESPONSE_TIMES:
+        raise ValueError(f"{flag} {text}: at most {MAX_RESPONSE_TIMES} response times (with 0), got {len(axis)}")
+    return axis
 
 
 def equivalent_damping(rms_force: float, mean_power: float) -> float:

@@ -27,7 +27,7 @@ import numpy as np
 
 from railmr_mj import defaults
 from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
-from railmr_mj.analysis.damper_map import parse_axis
+from railmr_mj.analysis.damper_map import parse_axis, parse_response_times
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.damper_map_run import run_map
 from railmr_mj.apps.damper_map_spec import DEFAULT_LAW, MARKED_DAMPERS, MapSpec, realisable_laws
@@ -94,6 +94,10 @@ def add_map_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--c-on", default=C_ON, metavar="A:B:N",
                    help=f"the band's ceiling c_On (at the maximum voltage), N·s/m (default {C_ON}); "
                         "bands with c_Off > c_On are skipped")
+    p.add_argument("--response-time", metavar="S[,S…]", default=None,
+                   help="the device's response time τ (s): its damping coefficient follows the command "
+                        "through a first-order lag dc/dt = (c_cmd − c)/τ; a map per τ (0 always "
+                        "included). Default none: the instantaneous device")
     p.add_argument("--law", default=DEFAULT_LAW, choices=realisable_laws(), metavar="NAME",
                    help=f"the law whose desired force the band-limited ideal semiactive device applies "
                         f"(default {DEFAULT_LAW}: the comfort LQG, which compare ranks first with "
@@ -122,8 +126,9 @@ def map_spec_from_args(args: argparse.Namespace) -> MapSpec:
                                 seeds=args.seeds, duration=args.duration, engine=args.engine,
                                 params=args.params, vehicle=args.vehicle)
     dampers = [d for group in args.damper for d in group]
+    taus = () if args.response_time is None else parse_response_times(args.response_time, "--response-time")
     return MapSpec(grid, parse_axis(args.c_off, "--c-off"), parse_axis(args.c_on, "--c-on"), args.law,
-                   MARKED_DAMPERS + tuple(dampers))
+                   MARKED_DAMPERS + tuple(dampers), taus)
 
 
 def cmd_map(args: argparse.Namespace) -> int:
@@ -150,6 +155,10 @@ def cmd_map(args: argparse.Namespace) -> int:
             text = "no band ran" if best is None else (
                 f"best band c_Off {spec.c_off[best[0]]:g}, c_On {spec.c_on[best[1]]:g} N·s/m: {best[2]:+.1f} %")
             print(f"  {m.condition.label()}: {text}; unbounded {m.unbounded_gain_pct['car']:+.1f} %")
+            for r in m.responses[1:]:
+                rb = r.best_band()
+                print(f"    response time {1e3 * r.tau:g} ms: " + ("no band ran" if rb is None else
+                      f"best band c_Off {spec.c_off[rb[0]]:g}, c_On {spec.c_on[rb[1]]:g} N·s/m: {rb[2]:+.1f} %"))
         print(Path(args.out) / "map.md")
     return 0 if report.failed == 0 and report.missing == 0 else 1
 

@@ -4,7 +4,9 @@ The table per operating point: the car-body Wb gain (%) of every band over the b
 damper, rows c_Off, columns c_On (kN·s/m); the text says where the gain crosses zero, where it
 is largest and how that compares to the unbounded ideal semiactive gain, and where the marked
 dampers sit. The figure: one contour panel per operating point (matplotlib's object API on the
-Agg canvas, as the other figures), the zero contour drawn bold, the markers on it.
+Agg canvas, as the other figures), the zero contour drawn bold, the markers on it. With a τ axis
+(a response time) a section per operating point gains the gain table with a τ column and how
+the zero-gain line moves with τ, and the figure a panel per operating point and τ.
 """
 
 from __future__ import annotations
@@ -19,13 +21,14 @@ from PIL import Image
 from controllers.registry import MODES
 from railmr_mj.analysis.comfort import PASSENGER_POINTS
 from railmr_mj.apps import atomic_io
-from railmr_mj.apps.damper_map import ConditionMap, DamperMap
+from railmr_mj.apps.damper_map import RESPONSE_MODEL, ConditionMap, DamperMap, ResponseMap
 from railmr_mj.model.params import is_damper_file
 
 __all__ = ["map_markdown", "write_figure", "DPI"]
 
 DPI = 110
 KN = 1e-3  # N·s/m → kN·s/m in tables and axes
+MS = 1e3  # s → ms (response times)
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
 
@@ -124,7 +127,66 @@ def _condition_section(m: ConditionMap, dm: DamperMap) -> list[str]:
         gain = _pct(mk.gain_pct) if math.isfinite(mk.gain_pct) else \
             "— (outside the grid, or beside a band with c_Off > c_On)"
         out.append(f"| {_name(mk.damper)} | {_kn(mk.c_off)} | {_kn(mk.c_on)} | {gain} |")
+    if m.responses:
+        out += [""] + _response_section(m, dm)
     return out + [""]
+
+
+def _ms(tau: float) -> str:
+    return f"{MS * tau:.4g}"
+
+
+def _response_section(m: ConditionMap, dm: DamperMap) -> list[str]:
+    """The map per response time τ: the car-body gain table with a τ column, the best band per
+    τ, and where the gain falls to zero along c_Off at each c_On per τ (how the line moves)."""
+    spec = dm.spec
+    unb = m.unbounded_gain_pct["car"]
+    out = [f"### Response time τ: {RESPONSE_MODEL}", "",
+           "Car-body Wb gain over the best passive damper per τ (the unbounded device stays "
+           f"instantaneous, {_pct(unb)}):", "",
+           "| τ (ms) | c_Off \\ c_On (kN·s/m) | " + " | ".join(_kn(b) for b in spec.c_on) + " |",
+           "|---|---|" + "---|" * len(spec.c_on)]
+    for r in m.responses:
+        for i, a in enumerate(spec.c_off):
+            out.append(f"| {_ms(r.tau)} | {_kn(a)} | "
+                       + " | ".join(_pct(r.gain_pct["car"][i, j]) for j in range(len(spec.c_on))) + " |")
+    out += ["", "Per τ: the best band, its gain, and the floor c_Off (kN·s/m) at which the gain falls "
+            "to zero at each ceiling c_On (— : it does not on the grid):", "",
+            "| τ (ms) | best band (kN·s/m) | its gain | " + " | ".join(f"c_On {_kn(b)}" for b in spec.c_on) + " |",
+            "|---|---|---|" + "---|" * len(spec.c_on)]
+    for r in m.responses:
+        best = r.best_band()
+        band, gain = ("—", "—") if best is None else (
+            f"({_kn(spec.c_off[best[0]])}, {_kn(spec.c_on[best[1]])})", _pct(best[2]))
+        out.append(f"| {_ms(r.tau)} | {band} | {gain} | " + " | ".join(_kn(f) for f in r.floor_limit) + " |")
+    out += [""] + _zero_line_moves(m.responses, spec.c_on)
+    if m.markers:
+        out += ["", "| damper | " + " | ".join(f"gain at τ = {_ms(r.tau)} ms" for r in m.responses) + " |",
+                "|---|" + "---|" * len(m.responses)]
+        for k, mk in enumerate(m.markers):
+            out.append(f"| {_name(mk.damper)} | " + " | ".join(_pct(r.marker_gain_pct[k]) for r in m.responses) + " |")
+    return out
+
+
+def _zero_line_moves(responses: tuple[ResponseMap, ...], c_on: tuple[float, ...]) -> list[str]:
+    """One sentence: the zero-gain floor's mean shift from τ = 0 to each τ, over the ceilings
+    where it crosses at both; and the best gain at each τ."""
+    base = responses[0]
+    parts = []
+    for r in responses[1:]:
+        shifts = [f - f0 for f, f0 in zip(r.floor_limit, base.floor_limit) if f is not None and f0 is not None]
+        if shifts:
+            parts.append(f"by {_kn(float(np.mean(shifts)))} kN·s/m at τ = {_ms(r.tau)} ms "
+                         f"({len(shifts)} of {len(c_on)} ceilings)")
+        else:
+            parts.append(f"not measurable at τ = {_ms(r.tau)} ms (no ceiling where it crosses at both τ)")
+    best = [r.best_band() for r in responses]
+    bests = ", ".join(f"{_pct(b[2]) if b else '—'} at τ = {_ms(r.tau)} ms" for r, b in zip(responses, best))
+    if not parts:
+        return [f"Best gain on the grid: {bests}."]
+    return [f"How the zero-gain line moves with τ: the floor at which the gain falls to zero moves "
+            f"(mean over the ceilings; negative: a lower floor is needed) {'; '.join(parts)}. "
+            f"Best gain on the grid: {bests}."]
 
 
 def map_markdown(dm: DamperMap, figure: str | None, wall: float) -> str:
@@ -153,10 +215,11 @@ def map_markdown(dm: DamperMap, figure: str | None, wall: float) -> str:
     return "\n".join(lines)
 
 
-def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class):
+def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class, response: ResponseMap | None = None):
     x = KN * np.asarray(dm.spec.c_off)
     y = KN * np.asarray(dm.spec.c_on)
-    z = np.ma.masked_invalid(m.gain_pct["car"].T)  # rows c_On, columns c_Off
+    grid = m.gain_pct["car"] if response is None else response.gain_pct["car"]
+    z = np.ma.masked_invalid(grid.T)  # rows c_On, columns c_Off
     finite = z.compressed()
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (-1.0, 1.0)
     norm = norm_class(0.0, min(lo, -1e-6), max(hi, 1e-6))
@@ -177,8 +240,11 @@ def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class):
     span = min(float(y.max()), float(x.max()))
     if span > 0:
         ax.plot([0, span], [0, span], color="0.5", lw=0.8, ls="--", label="c_Off = c_On (viscous)")
-    ax.set(xlabel="c_Off, 0 V floor (kN·s/m)", ylabel="c_On, maximum-voltage ceiling (kN·s/m)",
-           title=f"{m.condition.label()}\nunbounded ideal semiactive: {_pct(m.unbounded_gain_pct['car'])}")
+    title = f"{m.condition.label()}\nunbounded ideal semiactive: {_pct(m.unbounded_gain_pct['car'])}"
+    if response is not None:
+        title = f"{m.condition.label()}, response time τ = {_ms(response.tau)} ms\n" \
+                f"unbounded ideal semiactive (τ = 0): {_pct(m.unbounded_gain_pct['car'])}"
+    ax.set(xlabel="c_Off, 0 V floor (kN·s/m)", ylabel="c_On, maximum-voltage ceiling (kN·s/m)", title=title)
     ax.legend(loc="lower right", fontsize=7)
     return mappable
 
@@ -192,8 +258,11 @@ def write_figure(dm: DamperMap, path: Path) -> str:
     from matplotlib.colors import TwoSlopeNorm
     from matplotlib.figure import Figure
 
-    n = len(dm.conditions)
-    cols = min(n, 3)
+    # With a τ axis a row per operating point, a panel per τ; else up to three panels a row.
+    taus = dm.spec.response_times
+    panels = [(m, r) for m in dm.conditions for r in m.responses] if taus else [(m, None) for m in dm.conditions]
+    n = len(panels)
+    cols = len(taus) if taus else min(n, 3)
     rows = math.ceil(n / cols)
     # Fixed margins, not the constrained layout: it costs more than the drawing itself.
     fig = Figure(figsize=(6.2 * cols, 5.2 * rows + 0.6), dpi=DPI)
@@ -201,12 +270,13 @@ def write_figure(dm: DamperMap, path: Path) -> str:
                         wspace=0.35, hspace=0.45)
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
-    for ax, m in zip(axes, dm.conditions):
-        mappable = _panel(ax, m, dm, TwoSlopeNorm)
+    for ax, (m, response) in zip(axes, panels):
+        mappable = _panel(ax, m, dm, TwoSlopeNorm, response)
         fig.colorbar(mappable, ax=ax, label="car-body Wb gain over the best passive damper (%)")
     for ax in axes[n:]:
         ax.set_visible(False)
-    fig.suptitle(f"Damper map: {dm.spec.law}, ideal semiactive device inside c_Off … c_On\n"
+    lag = ", its coefficient lagging with response time τ" if taus else ""
+    fig.suptitle(f"Damper map: {dm.spec.law}, ideal semiactive device inside c_Off … c_On{lag}\n"
                  f"(mean over {len(dm.spec.grid.seeds)} seed(s))")
     buf = io.BytesIO()
     fig.savefig(buf, format="png")

@@ -88,6 +88,8 @@ def _label(c: MapCase, law: str) -> str:
         return PASSIVE_BEST
     if c.kind == KIND_UNBOUNDED:
         return f"{law} ideal-semiactive"
+    if c.response_time:
+        return f"{law} band {c.band[0]:g}-{c.band[1]:g} tau {1e3 * c.response_time:g} ms"
     return f"{law} band {c.band[0]:g}-{c.band[1]:g}"
 
 

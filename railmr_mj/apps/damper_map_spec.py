@@ -4,7 +4,9 @@ At each operating point (speed, track, level) of the grid, over its seeds:
 
 * **band** cases: the chosen law (``law``, default :data:`DEFAULT_LAW`) on the ideal
   semiactive device held inside (c_Off, c_On) for every c_Off ≤ c_On of the two axes
-  (``RunSpec.device_band``); c_Off = c_On is the viscous damper c;
+  (``RunSpec.device_band``); c_Off = c_On is the viscous damper c; with a τ axis
+  (``response_times``, s) each band again for every τ > 0, the device's coefficient lagging
+  with that time constant (``RunSpec.device_band`` = (c_Off, c_On, τ));
 * **unbounded**: the same law on the ideal semiactive device with its own range 0 … ∞, the
   scale the band-limited gains are read against;
 * **passive-best**: ``railmr compare``'s best viscous damper (found on its tuning seeds by
@@ -20,6 +22,7 @@ resumable, pool or Dask), built from one :class:`~railmr_mj.apps.sweep_spec.Swee
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +33,8 @@ from railmr_mj.apps.sweep_spec import Case, SweepError, SweepSpec
 from railmr_mj.messages import unknown_name
 from railmr_mj.model.params import DEFAULT_DAMPER
 
-__all__ = ["DEFAULT_LAW", "MARKED_DAMPERS", "DEVICE", "MapSpec", "MapCase", "map_cases", "realisable_laws",
+__all__ = ["DEFAULT_LAW", "MARKED_DAMPERS", "DEVICE", "MapSpec", "MapCase", "map_cases", "band_cases",
+           "realisable_laws",
            "KIND_BAND", "KIND_UNBOUNDED", "KIND_PASSIVE_BEST", "KIND_OFF", "KIND_ON"]
 
 # The comfort LQG's desired force: compare ranks it and clipped-optimal first (docs/benchmarks.md,
@@ -51,13 +55,16 @@ def realisable_laws() -> tuple[str, ...]:
 @dataclass(frozen=True)
 class MapSpec:
     """A damper map: the ``law`` on the bands ``c_off`` × ``c_on`` (N·s/m) at every operating
-    point of ``grid`` (its modes are unused: the map sets each case's), with ``dampers`` marked."""
+    point of ``grid`` (its modes are unused: the map sets each case's), with ``dampers`` marked.
+    ``response_times`` (s, ascending, 0 first; :func:`~railmr_mj.analysis.damper_map.parse_response_times`):
+    the τ axis, a map per τ; empty (default): the instantaneous device only, the map as it was."""
 
     grid: SweepSpec
     c_off: tuple[float, ...]
     c_on: tuple[float, ...]
     law: str = DEFAULT_LAW
     dampers: tuple[str, ...] = MARKED_DAMPERS
+    response_times: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.law not in realisable_laws():
@@ -70,6 +77,10 @@ class MapSpec:
         object.__setattr__(self, "dampers", tuple(dict.fromkeys(resolved)))
         object.__setattr__(self, "c_off", tuple(float(c) for c in self.c_off))
         object.__setattr__(self, "c_on", tuple(float(c) for c in self.c_on))
+        taus = tuple(float(t) for t in self.response_times)
+        if taus and (taus[0] != 0.0 or any(not (math.isfinite(t) and a < t) for a, t in zip(taus, taus[1:]))):
+            raise SweepError(f"the response times must ascend from 0 s (finite), got {taus}")
+        object.__setattr__(self, "response_times", taus)
 
     @property
     def bands(self) -> list[tuple[float, float]]:
@@ -77,13 +88,17 @@ class MapSpec:
         return [(a, b) for a in self.c_off for b in self.c_on if a <= b]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"grid": self.grid.to_dict(), "c_off": list(self.c_off), "c_on": list(self.c_on),
-                "law": self.law, "dampers": list(self.dampers)}
+        """The fields; ``response_time`` (s) only with a τ axis (a map without one: as it was)."""
+        d = {"grid": self.grid.to_dict(), "c_off": list(self.c_off), "c_on": list(self.c_on),
+             "law": self.law, "dampers": list(self.dampers)}
+        if self.response_times:
+            d["response_time"] = list(self.response_times)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "MapSpec":
         return cls(SweepSpec(**d["grid"]), tuple(d["c_off"]), tuple(d["c_on"]), d["law"],
-                   tuple(d["dampers"]))
+                   tuple(d["dampers"]), tuple(d.get("response_time", ())))
 
 
 @dataclass(frozen=True)
@@ -95,6 +110,7 @@ class MapCase:
     case: Case
     damper: str | None = None
     band: tuple[float, float] | None = None
+    response_time: float = 0.0  # τ (s) of a band case
 
     @property
     def condition(self) -> Condition:
@@ -105,6 +121,21 @@ def _law_grid(spec: MapSpec) -> SweepSpec:
     return dataclasses.replace(spec.grid, modes=(spec.law,))
 
 
+def band_cases(spec: MapSpec, law: list[Case]) -> list[MapCase]:
+    """The band cases of the law's cases ``law``: every band at τ = 0 (the instantaneous device,
+    ``device_band`` = (c_Off, c_On): the ids of a map without a τ axis), then every band again
+    at each τ > 0 of the τ axis (``device_band`` = (c_Off, c_On, τ))."""
+    out = []
+    for band in spec.bands:
+        out += [MapCase(KIND_BAND, dataclasses.replace(c, device=DEVICE, device_band=band), band=band)
+                for c in law]
+    for tau in spec.response_times[1:]:
+        for band in spec.bands:
+            out += [MapCase(KIND_BAND, dataclasses.replace(c, device=DEVICE, device_band=band + (tau,)),
+                            band=band, response_time=tau) for c in law]
+    return out
+
+
 def map_cases(spec: MapSpec, out: Path, log=print) -> tuple[list[MapCase], dict]:
     """Every case of the map, and the passive-best search results by condition (searched once
     into ``out/passive-best/``, as ``railmr compare`` does, then read back)."""
@@ -113,9 +144,7 @@ def map_cases(spec: MapSpec, out: Path, log=print) -> tuple[list[MapCase], dict]
     law = [c.case for c in cases if c.controller == spec.law]
     out_cases = [MapCase(KIND_PASSIVE_BEST, c.case) for c in cases if c.controller == PASSIVE_BEST]
     out_cases += [MapCase(KIND_UNBOUNDED, dataclasses.replace(c, device=DEVICE)) for c in law]
-    for band in spec.bands:
-        out_cases += [MapCase(KIND_BAND, dataclasses.replace(c, device=DEVICE, device_band=band), band=band)
-                      for c in law]
+    out_cases += band_cases(spec, law)
     for damper in spec.dampers:
         grid = dataclasses.replace(spec.grid, modes=(KIND_OFF, KIND_ON), damper=damper)
         out_cases += [MapCase(c.mode, c, damper=damper) for c in grid.cases()]

@@ -101,10 +101,11 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", choices=tuple(DEVICES), default=None,
                    help="damper device (default: the mode's); " +
                         "; ".join(f"{n}: {e.description}" for n, e in DEVICES.items()))
-    p.add_argument("--device-band", type=_band, default=None, metavar="C_OFF,C_ON",
+    p.add_argument("--device-band", type=_band, default=None, metavar="C_OFF,C_ON[,TAU]",
                    help="with --device ideal-semiactive: hold its force inside C_OFF·|δ̇| … C_ON·|δ̇| "
                         "(N·s/m; a damper's 0 V floor and maximum-voltage ceiling; default 0 … ∞; "
-                        "railmr damper map runs these)")
+                        "railmr damper map runs these); TAU: its response time (s, the coefficient "
+                        "lags the command; default 0, instantaneous)")
     p.add_argument("--sensor-noise", type=float, default=0.0,
                    help="std of white noise on each measured acceleration (m/s², rad/s²)")
     p.add_argument("--control-delay", type=float, default=0.0, metavar="S",
@@ -170,15 +171,17 @@ def add_design_model(p: argparse.ArgumentParser, default: str | None = "rigid", 
                         "modes >= 1); the other modes have none (docs/controllers.md)" + note)
 
 
-def _band(text: str) -> tuple[float, float]:
-    """``--device-band C_OFF,C_ON``: two numbers (N·s/m; RunSpec checks their order)."""
+def _band(text: str) -> tuple[float, ...]:
+    """``--device-band C_OFF,C_ON[,TAU]``: two numbers (N·s/m) and optionally the response time
+    (s; RunSpec checks their order and range)."""
     parts = text.split(",")
     try:
-        if len(parts) != 2:
+        if len(parts) not in (2, 3):
             raise ValueError
-        return float(parts[0]), float(parts[1])
+        return tuple(float(p) for p in parts)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"takes two numbers C_OFF,C_ON (N·s/m), got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"takes two numbers C_OFF,C_ON (N·s/m), optionally a third "
+                                         f"TAU (s), got {text!r}") from None
 
 
 def run_modes(text: str) -> list[str]:

@@ -19,6 +19,9 @@ Built-in devices (docs/model.md §3, §5):
 * ``ideal-semiactive``: any dissipative force, none that injects energy, no 0 V floor: u = f_d
   where f_d·δ̇ < 0, else 0; with ``c_min``/``c_max`` (N·s/m) the force magnitude is kept inside
   c_min·|δ̇| … c_max·|δ̇| (a semiactive damper with a viscous band). A bound, not a real damper.
+  With a response time ``tau`` > 0 (s) its damping coefficient c lags the band device's:
+  dc/dt = (c_cmd − c)/τ, c_cmd = the instantaneous band device's |u|/|δ̇| (c_min where it gives
+  no force), u = −c·δ̇ (dissipative: c ≥ c_min ≥ 0); ``tau`` = 0 is the instantaneous device.
 
 Built-in devices run inside the engines' compiled loops (``kernel``); a device registered with
 ``kernel = KERNEL_PYTHON`` is stepped through its :meth:`Device.advance` method instead.
@@ -50,7 +53,7 @@ __all__ = [
     "Device", "DeviceEntry", "DEVICES", "register_device", "make_device",
     "KERNEL_PYTHON", "KERNEL_NONE", "KERNEL_SPENCER", "KERNEL_FORCE", "KERNEL_SEMIACTIVE",
     "KERNEL_BINGHAM", "KERNEL_TANH", "KERNEL_BOUC_WEN", "MODEL_KERNELS",
-    "kernel_advance", "kernel_force", "saturate_voltage", "DeviceError", "model_device",
+    "kernel_advance", "kernel_force", "semiactive_lag", "saturate_voltage", "DeviceError", "model_device",
 ]
 
 KERNEL_PYTHON = -1  # stepped in Python through Device.advance
@@ -125,9 +128,31 @@ def saturate_voltage(v, vmax):
 
 
 @njit(cache=True)
+def semiactive_lag(st, pk, xd, cmd, dt):
+    """The banded ideal semiactive device with response time τ = pk[2] (s): each damper's
+    coefficient c (N·s/m, stored as c − c_min in st[1], so a zeroed state starts at the floor)
+    over one step of dt (s) toward c_cmd, exactly for c_cmd held over the step:
+    c ← c_cmd + (c − c_cmd)·exp(−dt/τ). The lag acts on the coefficient, not the force (the MR
+    reading: the field, hence the viscous coefficient, follows the command with a time constant),
+    so u = −c·δ̇ always dissipates. c_cmd is the instantaneous band device's coefficient at the
+    step's end rate δ̇ (so τ → 0 tends to that device): |f_d|/|δ̇| clipped to [c_min, c_max] where
+    f_d opposes δ̇, else c_min."""
+    c_lo, c_hi = pk[0], pk[1]
+    a = math.exp(-dt / pk[2])
+    for i in range(4):
+        fd, v = cmd[i], xd[i]
+        target = min(max(abs(fd) / abs(v), c_lo), c_hi) if fd * v < 0.0 else c_lo
+        c = target + (c_lo + st[1, i] - target) * a
+        st[1, i] = min(max(c, c_lo), c_hi) - c_lo
+
+
+@njit(cache=True)
 def kernel_advance(kind, st, pk, x0, xd0, x1, xd1, cmd, dt, nsub):
     """Advance a compiled device's state over one step (δ, δ̇ at both ends; command held)."""
-    if kind == KERNEL_SPENCER:
+    if kind == KERNEL_SEMIACTIVE:
+        if pk.size > 2:  # a response time: the coefficient lags (no state otherwise)
+            semiactive_lag(st, pk, xd1, cmd, dt)
+    elif kind == KERNEL_SPENCER:
         spencer_advance_rows(st, pk, x0, xd0, x1, xd1, cmd, dt, nsub)
     elif kind == KERNEL_BINGHAM:
         bingham.advance(st, pk, x0, xd0, x1, xd1, cmd, dt, nsub)
@@ -150,6 +175,9 @@ def kernel_force(kind, st, pk, x, xd, cmd, f_rest, U, Uf):
     elif kind == KERNEL_FORCE:
         for i in range(4):
             U[i] = cmd[i]
+    elif kind == KERNEL_SEMIACTIVE and pk.size > 2:  # with a response time (semiactive_lag)
+        for i in range(4):
+            U[i] = -(pk[0] + st[1, i]) * xd[i]
     elif kind == KERNEL_SEMIACTIVE:
         c_lo, c_hi = pk[0], pk[1]
         for i in range(4):
@@ -246,14 +274,19 @@ def _ideal_force(params: Params, dt: float, substep: float, options: Mapping[str
 
 def _ideal_semiactive(params: Params, dt: float, substep: float,
                       options: Mapping[str, float]) -> Device:
-    unknown = set(options) - {"c_min", "c_max"}
+    unknown = set(options) - {"c_min", "c_max", "tau"}
     if unknown:
-        raise DeviceError(f"device 'ideal-semiactive' takes options c_min, c_max (N·s/m), "
+        raise DeviceError(f"device 'ideal-semiactive' takes options c_min, c_max (N·s/m), tau (s), "
                           f"not {', '.join(sorted(unknown))}")
     c_lo, c_hi = float(options.get("c_min", 0.0)), float(options.get("c_max", math.inf))
     if not (math.isfinite(c_lo) and 0.0 <= c_lo <= c_hi) or math.isnan(c_hi):
         raise DeviceError(f"ideal-semiactive needs 0 <= c_min <= c_max N·s/m, got {c_lo}, {c_hi}")
-    return _Compiled("ideal-semiactive", "mr", "force", KERNEL_SEMIACTIVE, params=np.array([c_lo, c_hi]))
+    tau = float(options.get("tau", 0.0))
+    if not (math.isfinite(tau) and tau >= 0.0):
+        raise DeviceError(f"ideal-semiactive needs a response time 0 <= tau < inf s, got {tau}")
+    # τ = 0: the instantaneous device, its parameters (and so its kernel branch) as they were.
+    params = np.array([c_lo, c_hi]) if tau == 0.0 else np.array([c_lo, c_hi, tau])
+    return _Compiled("ideal-semiactive", "mr", "force", KERNEL_SEMIACTIVE, params=params)
 
 
 def _no_options(name: str, options: Mapping[str, float]) -> None:
@@ -297,7 +330,7 @@ register_device("viscous", "passive viscous damper csz inside the plant")(_visco
 register_device("ideal-force", "ideal actuator: the desired force, any sign (bound)",
                 reference=True)(_ideal_force)
 register_device("ideal-semiactive", "ideal semiactive: any dissipative force, no 0 V floor "
-                "(bound; options c_min, c_max N·s/m)", reference=True)(_ideal_semiactive)
+                "(bound; options c_min, c_max N·s/m, tau s)", reference=True)(_ideal_semiactive)
 
 
 def make_device(name: str, params: Params, dt: float, substep: float,

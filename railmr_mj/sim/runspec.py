@@ -117,7 +117,9 @@ class RunSpec:
         (c_Off, c_On) in N·s/m: the ``ideal-semiactive`` device held inside that viscous band,
         its force magnitude between c_Off·|δ̇| and c_On·|δ̇| (the device's ``c_min``, ``c_max``;
         ``railmr damper map``). None (default): the device's own range, 0 … ∞. Only with the
-        ``ideal-semiactive`` device (the run's or its mode's).
+        ``ideal-semiactive`` device (the run's or its mode's). An optional third number is the
+        device's response time τ (s, its ``tau``: the coefficient lags the command with time
+        constant τ); τ = 0 is the instantaneous device and is stored as the pair.
     """
 
     mode: str = "passive"
@@ -142,7 +144,7 @@ class RunSpec:
     vehicle: str = DEFAULT_VEHICLE
     design_model: str = "rigid"
     model: str = "vertical"
-    device_band: tuple[float, float] | None = None
+    device_band: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -191,17 +193,22 @@ class RunSpec:
         if self.device_band is None:
             return
         try:
-            lo, hi = (float(c) for c in self.device_band)
+            lo, hi, *tau = (float(c) for c in self.device_band)
+            if len(tau) > 1:
+                raise ValueError
         except (TypeError, ValueError):
-            raise ValueError(f"--device-band takes two numbers C_OFF,C_ON (N·s/m), got "
-                             f"{short(self.device_band)}") from None
+            raise ValueError(f"--device-band takes two numbers C_OFF,C_ON (N·s/m), optionally a "
+                             f"third TAU (s), got {short(self.device_band)}") from None
         if not (math.isfinite(lo) and 0.0 <= lo <= hi) or math.isnan(hi):
             raise ValueError(f"--device-band needs 0 <= C_OFF <= C_ON N·s/m, got {lo:g}, {hi:g}")
+        if tau and not (math.isfinite(tau[0]) and tau[0] >= 0.0):
+            raise ValueError(f"--device-band needs a response time 0 <= TAU < inf s, got {tau[0]:g}")
         device = self.device if self.device is not None else MODES[self.mode].device
         if device != "ideal-semiactive":
             raise ValueError(f"--device-band bounds the ideal-semiactive device, not {device!r} "
                              "(give --device ideal-semiactive with a controlled mode)")
-        object.__setattr__(self, "device_band", (lo, hi))
+        # τ = 0 is the instantaneous device: the pair, so its id, command and run are as they were.
+        object.__setattr__(self, "device_band", (lo, hi) + tuple(t for t in tau if t > 0.0))
 
     def _check_model(self) -> None:
         """``--model full``: what runs on it today, refused otherwise in one line."""
@@ -347,7 +354,10 @@ class RunSpec:
         it was)."""
         if self.device_band is None:
             return {}
-        return {"device_options": (("c_min", self.device_band[0]), ("c_max", self.device_band[1]))}
+        options = (("c_min", self.device_band[0]), ("c_max", self.device_band[1]))
+        if len(self.device_band) > 2:  # the response time (s)
+            options += (("tau", self.device_band[2]),)
+        return {"device_options": options}
 
     def _full_fields(self, params: Params) -> dict[str, Any]:
         """Scenario's model fields (none for the vertical model: its Scenario is what it was)."""
