@@ -215,18 +215,24 @@ def map_markdown(dm: DamperMap, figure: str | None, wall: float) -> str:
     return "\n".join(lines)
 
 
-def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class, response: ResponseMap | None = None):
+def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class, response: ResponseMap | None = None,
+           locator_class=None):
     x = KN * np.asarray(dm.spec.c_off)
     y = KN * np.asarray(dm.spec.c_on)
     grid = m.gain_pct["car"] if response is None else response.gain_pct["car"]
     z = np.ma.masked_invalid(grid.T)  # rows c_On, columns c_Off
     finite = z.compressed()
+    if response is not None:  # one colour scale for every τ of the operating point
+        finite = np.ma.masked_invalid(np.stack([r.gain_pct["car"] for r in m.responses])).compressed()
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (-1.0, 1.0)
     norm = norm_class(0.0, min(lo, -1e-6), max(hi, 1e-6))
     mappable = None
     if x.size >= 2 and y.size >= 2 and finite.size >= 3:
-        mappable = ax.contourf(x, y, z, levels=10, cmap="RdBu", norm=norm)
-        if lo < 0.0 < hi:
+        # The same colour bands at every τ (round values; 0 among them where the range spans it).
+        levels = 10 if response is None else locator_class(12).tick_values(lo, hi)
+        mappable = ax.contourf(x, y, z, levels=levels, cmap="RdBu", norm=norm)
+        own = (lo, hi) if response is None else (float(z.min()), float(z.max()))  # this panel's range
+        if own[0] < 0.0 < own[1]:
             zero = ax.contour(x, y, z, levels=[0.0], colors="k", linewidths=2.0)
             ax.clabel(zero, fmt="0 %%")
     X, Y = np.meshgrid(x, y)
@@ -242,8 +248,8 @@ def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class, response: ResponseMap
         ax.plot([0, span], [0, span], color="0.5", lw=0.8, ls="--", label="c_Off = c_On (viscous)")
     title = f"{m.condition.label()}\nunbounded ideal semiactive: {_pct(m.unbounded_gain_pct['car'])}"
     if response is not None:
-        title = f"{m.condition.label()}, response time τ = {_ms(response.tau)} ms\n" \
-                f"unbounded ideal semiactive (τ = 0): {_pct(m.unbounded_gain_pct['car'])}"
+        title = f"{m.condition.label()}\nresponse time τ = {_ms(response.tau)} ms " \
+                f"(unbounded, τ = 0: {_pct(m.unbounded_gain_pct['car'])})"
     ax.set(xlabel="c_Off, 0 V floor (kN·s/m)", ylabel="c_On, maximum-voltage ceiling (kN·s/m)", title=title)
     ax.legend(loc="lower right", fontsize=7)
     return mappable
@@ -257,6 +263,7 @@ def write_figure(dm: DamperMap, path: Path) -> str:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import TwoSlopeNorm
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     # With a τ axis a row per operating point, a panel per τ; else up to three panels a row.
     taus = dm.spec.response_times
@@ -266,12 +273,16 @@ def write_figure(dm: DamperMap, path: Path) -> str:
     rows = math.ceil(n / cols)
     # Fixed margins, not the constrained layout: it costs more than the drawing itself.
     fig = Figure(figsize=(6.2 * cols, 5.2 * rows + 0.6), dpi=DPI)
-    fig.subplots_adjust(left=0.1 / cols, right=1 - 0.02 / cols, bottom=0.1 / rows, top=1 - 0.16 / rows,
-                        wspace=0.35, hspace=0.45)
+    if taus:  # the margins in inches (the axis label and a long title need them at any width)
+        fig.subplots_adjust(left=0.8 / (6.2 * cols), right=1 - 0.45 / (6.2 * cols), bottom=0.1 / rows,
+                            top=1 - 0.16 / rows, wspace=0.4, hspace=0.45)
+    else:
+        fig.subplots_adjust(left=0.1 / cols, right=1 - 0.02 / cols, bottom=0.1 / rows, top=1 - 0.16 / rows,
+                            wspace=0.35, hspace=0.45)
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
     for ax, (m, response) in zip(axes, panels):
-        mappable = _panel(ax, m, dm, TwoSlopeNorm, response)
+        mappable = _panel(ax, m, dm, TwoSlopeNorm, response, MaxNLocator)
         fig.colorbar(mappable, ax=ax, label="car-body Wb gain over the best passive damper (%)")
     for ax in axes[n:]:
         ax.set_visible(False)
