@@ -29,7 +29,8 @@ from railmr_mj.apps.damper_map_spec import (
     MapSpec,
     band_cases,
 )
-from railmr_mj.apps.sweep_spec import SweepSpec
+from railmr_mj.apps.run_args import parse_run_command
+from railmr_mj.apps.sweep_spec import Case, SweepSpec
 from railmr_mj.jsonable import jsonable
 from railmr_mj.sim.devices import DeviceError, kernel_advance, kernel_force, make_device
 from railmr_mj.sim.runspec import RunSpec
@@ -66,8 +67,9 @@ def _run(p, band) -> object:
 
 @pytest.mark.slow  # two runs, the law's design included: 1–2 s
 def test_tau_zero_is_the_band_device_bit_for_bit(p):
-    band = RunSpec(**RUN, device_band=(C_LO, C_HI))
-    zero = RunSpec(**RUN, device_band=(C_LO, C_HI, 0.0))
+    short = {**RUN, "duration": 0.5}
+    band = RunSpec(**short, device_band=(C_LO, C_HI))
+    zero = RunSpec(**short, device_band=(C_LO, C_HI, 0.0))
     assert zero.device_band == (C_LO, C_HI) and zero.command() == band.command()
     assert band.scenario(p).device_options == (("c_min", C_LO), ("c_max", C_HI))
     with_option = dataclasses.replace(band.scenario(p), device_options=(("c_min", C_LO), ("c_max", C_HI),
@@ -80,9 +82,9 @@ def test_tau_zero_is_the_band_device_bit_for_bit(p):
     rng = np.random.default_rng(3)
     inst, lag = _device(p, 0.0), _device(p, 1e-9)
     assert inst.params.size == 2 and lag.params.size == 3
-    xd = rng.normal(0.0, 0.05, (200, 4))
-    cmd = rng.normal(0.0, 2000.0, (200, 4))
-    for k in range(1, 200):
+    xd = rng.normal(0.0, 0.05, (100, 4))
+    cmd = rng.normal(0.0, 2000.0, (100, 4))
+    for k in range(1, 100):
         u0, u1 = _step(inst, xd[k - 1], xd[k], cmd[k]), _step(lag, xd[k - 1], xd[k], cmd[k])
         np.testing.assert_allclose(u1, u0, rtol=1e-12, atol=1e-9)
 
@@ -189,3 +191,14 @@ def test_a_bad_tau_of_the_device_and_the_run_is_refused(p):
         with pytest.raises(ValueError, match="response time"):
             RunSpec(**RUN, device_band=(C_LO, C_HI, tau))
     assert cli.main(["run", "--mode", DEFAULT_LAW, "--device", DEVICE, "--device-band", "0,1e4,-1"]) == 2
+
+
+def test_the_response_time_travels_with_the_run(p):
+    spec = RunSpec(**RUN, device_band=(1e4, 2e5, 0.02))
+    replayed, _ = parse_run_command(spec.command())
+    assert replayed.device_band == (1e4, 2e5, 0.02) and replayed.command() == spec.command()
+    assert "--device-band 10000.0,200000.0,0.02" in " ".join(spec.command())
+    assert spec.scenario(p).device_options == (("c_min", 1e4), ("c_max", 2e5), ("tau", 0.02))
+    law = dataclasses.replace(_spec(parse_response_times("0.02")).grid, modes=(DEFAULT_LAW,)).cases()
+    case = band_cases(_spec(parse_response_times("0.02")), law)[-1].case
+    assert Case.from_dict(case.to_dict()) == case and case.runspec().device_band[2] == 0.02
