@@ -221,18 +221,18 @@ def _panel(ax, m: ConditionMap, dm: DamperMap, norm_class, response: ResponseMap
     y = KN * np.asarray(dm.spec.c_on)
     grid = m.gain_pct["car"] if response is None else response.gain_pct["car"]
     z = np.ma.masked_invalid(grid.T)  # rows c_On, columns c_Off
-    finite = z.compressed()
+    own = z.compressed()
+    finite = own
     if response is not None:  # one colour scale for every τ of the operating point
         finite = np.ma.masked_invalid(np.stack([r.gain_pct["car"] for r in m.responses])).compressed()
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (-1.0, 1.0)
     norm = norm_class(0.0, min(lo, -1e-6), max(hi, 1e-6))
     mappable = None
-    if x.size >= 2 and y.size >= 2 and finite.size >= 3:
+    if x.size >= 2 and y.size >= 2 and own.size >= 3:
         # The same colour bands at every τ (round values; 0 among them where the range spans it).
         levels = 10 if response is None else locator_class(12).tick_values(lo, hi)
         mappable = ax.contourf(x, y, z, levels=levels, cmap="RdBu", norm=norm)
-        own = (lo, hi) if response is None else (float(z.min()), float(z.max()))  # this panel's range
-        if own[0] < 0.0 < own[1]:
+        if own.min() < 0.0 < own.max():  # this panel's own range
             zero = ax.contour(x, y, z, levels=[0.0], colors="k", linewidths=2.0)
             ax.clabel(zero, fmt="0 %%")
     X, Y = np.meshgrid(x, y)
