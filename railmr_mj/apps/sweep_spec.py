@@ -103,7 +103,7 @@ class Case:
     length_unit: str = "m"
     vehicle: str = DEFAULT_VEHICLE
     design_model: str = "rigid"
-    device_band: tuple[float, float] | None = None  # RunSpec.device_band (railmr damper map)
+    device_band: tuple[float, ...] | None = None  # RunSpec.device_band: (c_Off, c_On[, τ]) (railmr damper map)
     model: str = "vertical"
 
     def key(self) -> dict[str, Any]:
