@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import time
+from dataclasses import dataclass
 from typing import Sequence
 
 import numba
@@ -38,7 +39,7 @@ from controllers.passive import ConstantVoltage
 from railmr_mj.model.analytic import build_matrices, state_space, static_equilibrium
 from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.sim.control_port import ControlPort
-from railmr_mj.sim.devices import KERNEL_PYTHON, kernel_force
+from railmr_mj.sim.devices import KERNEL_PYTHON, Device, kernel_force
 from railmr_mj.sim.engines.analytic import (
     controlled_segment,
     discretize_foh,
@@ -48,11 +49,38 @@ from railmr_mj.sim.engines.analytic import (
 )
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
-__all__ = ["run_batch", "batchable", "batch_refusal", "batch_mismatch", "BatchError"]
+__all__ = ["run_batch", "batchable", "batch_refusal", "batch_mismatch", "BatchError", "RunFailure",
+           "FAILED"]
+
+FAILED = ("raise", "none", "error")  # run_batch's choices for a run that fails (its docstring)
 
 
 class BatchError(ValueError):
     """Scenarios that cannot be stepped together (one line: which field differs, or why)."""
+
+
+@dataclass(frozen=True)
+class RunFailure:
+    """A run of a batch that failed alone (``run_batch(..., failed="error")``), in its place.
+
+    Attributes
+    ----------
+    index : int
+        The run's position in the batch.
+    error : Exception
+        Why: the exception its set-up raised (a track too short, a device or controller that
+        cannot be built: the single run's), a :class:`BatchError` (it cannot batch, or not with
+        the batch's first run that can), or its :class:`SimulationDiverged` / ``ValueError``
+        (a non-finite input) while stepping.
+    """
+
+    index: int
+    error: Exception
+
+    @property
+    def message(self) -> str:
+        """The error in one line, naming the run."""
+        return f"batched run {self.index}: {type(self.error).__name__}: {self.error}"
 
 
 _SHARED = ("params", "duration", "dt", "wheelset_input", "damper_substep", "device_name", "device_options")
@@ -106,21 +134,41 @@ def batch_mismatch(a: Scenario, b: Scenario) -> str | None:
 def _check(scenarios: Sequence[Scenario]) -> None:
     if not scenarios:
         raise BatchError("run_batch needs at least one scenario")
-    first = scenarios[0]
+    errors = _refusals(scenarios, alone=False)
+    if errors:
+        raise next(iter(errors.values()))
+
+
+def _refusals(scenarios: Sequence[Scenario], alone: bool) -> dict[int, Exception]:
+    """The runs of ``scenarios`` that cannot be stepped in this batch, each with its BatchError
+    (in run order). ``alone=False``: against scenario 0, stopping at the first (the default's
+    error); ``alone=True``: every such run, against the first run that can batch, so that each
+    refusal is one run's and the others go on."""
+    out: dict[int, Exception] = {}
+    ref = None if alone else 0  # the run the others must match (batch_mismatch)
     owners: dict[int, int] = {}
     for i, sc in enumerate(scenarios):
-        why = batch_refusal(sc)
+        try:
+            why = batch_refusal(sc)  # builds the run's device and controller: may raise itself
+        except Exception as exc:  # alone: any set-up error is this run's own failure
+            if not alone:
+                raise
+            out[i] = exc
+            continue
+        if why is None and ref is None:
+            ref = i
         if why is not None:
-            raise BatchError(f"scenario {i} ({sc.name or sc.mode}) cannot batch: {why}")
-        name = batch_mismatch(first, sc)
-        if name is not None:
-            raise BatchError(f"scenario {i} differs from scenario 0 in {name}: batched runs "
-                             "share the vehicle and the numerics")
-        if sc.controller is not None:
-            j = owners.setdefault(id(sc.controller), i)
-            if j != i:
-                raise BatchError(f"scenarios {j} and {i} share one controller object (its state is "
-                                 "the run's): build one controller per run")
+            out[i] = BatchError(f"scenario {i} ({sc.name or sc.mode}) cannot batch: {why}")
+        elif (name := batch_mismatch(scenarios[ref], sc)) is not None:
+            out[i] = BatchError(f"scenario {i} differs from scenario {ref} in {name}: batched runs "
+                                "share the vehicle and the numerics")
+        elif sc.controller is not None and (j := owners.setdefault(id(sc.controller), i)) != i:
+            out[i] = BatchError(f"scenarios {j} and {i} share one controller object (its state is "
+                                "the run's): build one controller per run")
+        if out and not alone:
+            break
+    return out
+    return out
 
 
 @njit(cache=True, parallel=True)
@@ -143,58 +191,74 @@ def _run_threads(calls, threads: int) -> list:
         return list(pool.map(lambda c: c(), calls))
 
 
-def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Result | None]:
+def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Result | RunFailure | None]:
     """Simulate scenarios of one vehicle together (module docstring); Results in input order.
 
     Fixed-voltage and controlled runs may be mixed. Wall times are the batch's share per run
-    (total / number of runs). A run that diverges or meets a non-finite input raises
-    (``failed="raise"``, SimulationDiverged or ValueError) or, with ``failed="none"``, has None
-    in place of its Result while the others finish (a sweep then runs it alone, for the single
-    run's own error).
+    (total / number of runs stepped).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        At least one.
+    failed : {"raise", "none", "error"}
+        What a run that fails gives. ``"raise"`` (default): the first failure raises for the
+        whole batch: a run that cannot batch or not with scenario 0 (BatchError), its set-up's
+        own exception (e.g. a TrackError: a track too short), or, naming the run, its
+        SimulationDiverged or ValueError (a non-finite input). ``"none"``: None in the failed
+        run's place (a sweep then runs it alone, for the single run's own error). ``"error"``: a
+        :class:`RunFailure` (the run's index and its error) in its place. With ``"none"`` and
+        ``"error"`` every failure is one run's: the others finish, each Result bit for bit what a
+        batch without the failed runs gives (``tests/test_hostile_surfaces.py``); the runs must
+        match the first run that can batch.
     """
-    if failed not in ("raise", "none"):
-        raise ValueError(f"failed must be 'raise' or 'none', got {failed!r}")
+    if failed not in FAILED:
+        raise ValueError(f"failed must be one of {', '.join(map(repr, FAILED))}, got {failed!r}")
     start = time.perf_counter()
-    _check(scenarios)
-    sc0 = scenarios[0]
+    if failed == "raise":
+        _check(scenarios)
+        errors: dict[int, Exception] = {}
+    elif not scenarios:
+        raise BatchError("run_batch needs at least one scenario")
+    else:
+        errors = _refusals(scenarios, alone=True)
+    n = len(scenarios)
+    live = [i for i in range(n) if i not in errors]
+    if not live:
+        return [_failure(i, errors[i], failed) for i in range(n)]
+    sc0 = scenarios[live[0]]
     mat = build_matrices(sc0.params, sc0.config, sc0.wheelset_input)
     ss = state_space(mat)
     out = outputs(sc0, ss)
     S = np.ascontiguousarray(mat.damper_jacobian)
-    T, dt, n = sc0.n_steps, sc0.dt, len(scenarios)
+    T, dt = sc0.n_steps, sc0.dt
     m = S.shape[1]  # coordinates: 9, or 9 + modes with a bending car body
     t = np.arange(T + 1) * dt
     disc = discretize_foh(ss.A, ss.B, ss.G, dt)
     X, U, Uf = np.zeros((n, T + 1, 2 * m)), np.zeros((n, T + 1, 4)), np.zeros((n, T + 1, 4))
     W = np.zeros((n, T + 1, 16))
-    rails, devices, cmds = [], [], np.zeros((n, 4))
+    rails: dict[int, np.ndarray] = {}
+    devices: dict[int, Device] = {}
+    cmds = np.zeros((n, 4))
     ports: dict[int, ControlPort] = {}
-    for i, sc in enumerate(scenarios):
-        w1, w1d = wheelset_inputs(sc.profile, t, sc.params.vehicle)
-        W[i] = np.hstack([w1, w1d])
-        rails.append(w1)
-        X[i, 0, :m] = static_equilibrium(mat, w1[0])  # as the single-run engine: no start-up jolt
-        dev = sc.make_device()
-        dev.start(S @ X[i, 0, :m], S @ X[i, 0, m:])
-        ctl = sc.make_controller()
-        if ctl is None or isinstance(ctl, ConstantVoltage):
-            kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :m], S @ X[i, 0, m:], cmds[i],
-                         dev.f_rest, U[i, 0], Uf[i, 0])
-            if ctl is not None:
-                cmds[i] = dev.saturate(np.asarray(ctl.step(0.0, np.zeros(9), np.zeros(4)), dtype=float))
-        else:
-            # The single run's own sequence: port (controller reset, records), first force, law.
-            port = ControlPort(sc, dev, idle_every=_IDLE_EVERY)
-            kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :m], S @ X[i, 0, m:],
-                         port.command, dev.f_rest, U[i, 0], Uf[i, 0])
-            if port.compiled_loop() is None:  # batch_refusal and the port disagree: a bug
-                raise BatchError(f"scenario {i} ({sc.name or sc.mode}): the control port offers no "
-                                 "compiled loop")
+    for i in live:
+        try:
+            rails[i], devices[i], port = _set_up(i, scenarios[i], mat, t, X, U, Uf, W, S, cmds)
+        except Exception as exc:  # "raise": the error as it is; else this run's own failure
+            if failed == "raise":
+                raise
+            errors[i] = exc
+            continue
+        if port is not None:
             ports[i] = port
-        devices.append(dev)
-    d0 = devices[0]
-    states = np.ascontiguousarray(np.stack([d.state for d in devices]))
-    fixed = np.array([i for i in range(n) if i not in ports], dtype=np.int64)
+    live = [i for i in live if i not in errors]
+    if not live:
+        return [_failure(i, errors[i], failed) for i in range(n)]
+    d0 = devices[live[0]]
+    # Rows of runs that failed to set up are never stepped (zeros, in their places).
+    states = np.ascontiguousarray(np.stack([devices[i].state if i in devices else np.zeros_like(d0.state)
+                                            for i in range(n)]))
+    fixed = np.array([i for i in live if i not in ports], dtype=np.int64)
     bad = np.full(n, -1)
     if fixed.size:
         bad[fixed] = _step_all(fixed, X, U, Uf, W, *disc, S, d0.kernel, states, d0.params, cmds, dt,
@@ -208,20 +272,26 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Resu
     controlled = list(ports)
     for i, (b, nonfinite) in zip(controlled, _run_threads([call(i) for i in controlled],
                                                           numba.get_num_threads())):
-        if nonfinite >= 0 and failed == "raise":
-            raise ValueError(f"batched run {i}: {input_error(float(t[nonfinite]))}")
+        if nonfinite >= 0:
+            error = ValueError(f"batched run {i}: {input_error(float(t[nonfinite]))}")
+            if failed == "raise":
+                raise error
+            errors[i] = error
         bad[i] = 0 if nonfinite >= 0 else b
     for i, k in enumerate(bad):
-        if k >= 0 and failed == "raise":
-            raise SimulationDiverged(float(t[k]), X[i, k].copy(), f"batched run {i}: check the track "
-                                     "level and parameters")
-    for dev, st in zip(devices, states):
-        dev.state[...] = st  # each device ends in its run's state, as after a single run
-    wall = (time.perf_counter() - start) / n
-    results = []
+        if k >= 0 and i not in errors:
+            error = SimulationDiverged(float(t[k]), X[i, k].copy(), f"batched run {i}: check the track "
+                                       "level and parameters")
+            if failed == "raise":
+                raise error
+            errors[i] = error
+    for i, dev in devices.items():
+        dev.state[...] = states[i]  # each device ends in its run's state, as after a single run
+    wall = (time.perf_counter() - start) / len(live)
+    results: list[Result | RunFailure | None] = []
     for i, sc in enumerate(scenarios):
-        if bad[i] >= 0:  # failed="none" (module docstring of run_batch)
-            results.append(None)
+        if i in errors:
+            results.append(_failure(i, errors[i], failed))
             continue
         if i in ports:
             ports[i].finish()
@@ -231,3 +301,35 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Resu
         results.append(make_result(sc, ss, S, t, X[i], U[i], Uf[i], W[i], rails[i], devices[i], vc,
                                    fd, wall, out))
     return results
+
+
+def _failure(i: int, error: Exception, failed: str) -> RunFailure | None:
+    """What a failed run gives in its place: None (``failed="none"``) or its RunFailure."""
+    return RunFailure(i, error) if failed == "error" else None
+
+
+def _set_up(i: int, sc: Scenario, mat, t, X, U, Uf, W, S, cmds) -> tuple[np.ndarray, Device, ControlPort | None]:
+    """Run ``i``'s inputs (row i of W), start state (X[i, 0]), device, first force (U[i, 0],
+    Uf[i, 0]) and command (cmds[i]) or control port: the single run's own sequence. Returns
+    its rail heights, its device and its port (None for a fixed voltage)."""
+    m = S.shape[1]
+    w1, w1d = wheelset_inputs(sc.profile, t, sc.params.vehicle)
+    W[i] = np.hstack([w1, w1d])
+    X[i, 0, :m] = static_equilibrium(mat, w1[0])  # as the single-run engine: no start-up jolt
+    dev = sc.make_device()
+    dev.start(S @ X[i, 0, :m], S @ X[i, 0, m:])
+    ctl = sc.make_controller()
+    if ctl is None or isinstance(ctl, ConstantVoltage):
+        kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :m], S @ X[i, 0, m:], cmds[i],
+                     dev.f_rest, U[i, 0], Uf[i, 0])
+        if ctl is not None:
+            cmds[i] = dev.saturate(np.asarray(ctl.step(0.0, np.zeros(9), np.zeros(4)), dtype=float))
+        return w1, dev, None
+    # The single run's own sequence: port (controller reset, records), first force, law.
+    port = ControlPort(sc, dev, idle_every=_IDLE_EVERY)
+    kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :m], S @ X[i, 0, m:],
+                 port.command, dev.f_rest, U[i, 0], Uf[i, 0])
+    if port.compiled_loop() is None:  # batch_refusal and the port disagree: a bug
+        raise BatchError(f"scenario {i} ({sc.name or sc.mode}): the control port offers no "
+                         "compiled loop")
+    return w1, dev, port
