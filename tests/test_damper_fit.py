@@ -10,7 +10,17 @@ import math
 import numpy as np
 import pytest
 
-from railmr_mj.analysis.damper_fit import FIT_MODELS, FITTED, fit_damper, fit_spencer, nrmse, simulate_record
+from railmr_mj.analysis.damper_fit import (
+    FIT_MODELS,
+    FITTED,
+    MAX_RESIDUAL_RATIO,
+    FitExplainsNothing,
+    fit_damper,
+    fit_spencer,
+    nrmse,
+    residual_ratio,
+    simulate_record,
+)
 from railmr_mj.apps.cli import main
 from railmr_mj.apps.damper_cli import MODELS as MODELS_CLI
 from railmr_mj.model.damper_record import DamperDataError, DamperRecord, read_damper_csv, write_damper_csv
@@ -152,6 +162,49 @@ def test_a_current_record_is_refused_by_the_voltage_model(tmp_path, paper_damper
     assert "current-driven" in err and err.count("\n") == 1
     assert not (tmp_path / "o" / "fit.json").exists()
 
+
+
+def _noise_record(offset: float = 0.0) -> DamperRecord:
+    """0.1 s at 1 kHz of a damper rig's motion whose force is seeded noise (500 N RMS about
+    ``offset`` N), unrelated to the motion and the command: no damper to find in it."""
+    t = np.arange(100) * 1e-3
+    x = 0.005 * np.sin(2 * np.pi * 5 * t)
+    force = offset + 500.0 * np.random.default_rng(3).standard_normal(t.size)
+    return DamperRecord("noise.csv", 1e-3, x, 0.005 * 2 * np.pi * 5 * np.cos(2 * np.pi * 5 * t), force,
+                        np.zeros_like(t), "voltage", True)
+
+
+def test_a_fit_of_noise_is_refused_and_writes_nothing(tmp_path, capsys):
+    """A force of noise on a 2 kN offset fits at NRMSE ≈ 0.26, which looks like a fit; its
+    residual is the constant force's (ratio ≈ 1): refused in one line naming the NRMSE, exit 2,
+    and --out not even created. A bad --max-residual-ratio is refused before any fit."""
+    rec = _noise_record(offset=2000.0)
+    write_damper_csv(rec, tmp_path / "noise.csv")
+    out = tmp_path / "fit"
+    assert main(["damper", "fit", str(tmp_path / "noise.csv"), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "explains nothing" in err and "no fit.json or damper.toml written" in err
+    shown = float(err.split("NRMSE ")[1].split(",")[0])
+    assert 0.1 < shown < 0.5  # a raw NRMSE threshold would have taken it for a fit
+    assert not out.exists()
+    for bad in ("0", "-0.5", "1.5", "nan", "inf"):
+        assert main(["damper", "fit", str(tmp_path / "noise.csv"), "--out", str(out),
+                     "--max-residual-ratio", bad]) == 2
+        assert "--max-residual-ratio must be in (0, 1]" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_the_refusal_is_a_stated_limit_on_the_residual_ratio():
+    """fit_damper refuses above MAX_RESIDUAL_RATIO (FitExplainsNothing, with the numbers); with
+    no limit it returns the fit, whose residual is that of a constant force."""
+    rec = _noise_record()
+    with pytest.raises(FitExplainsNothing) as exc:
+        fit_damper("spencer", [rec], starts=1)
+    assert exc.value.limit == MAX_RESIDUAL_RATIO and exc.value.ratio > MAX_RESIDUAL_RATIO
+    fit = fit_damper("spencer", [rec], starts=1, max_residual_ratio=None)
+    assert residual_ratio(fit, [rec]) == pytest.approx(exc.value.ratio, rel=1e-12)
+    assert exc.value.ratio > 0.95
+    assert fit.nrmse_train == exc.value.nrmse
 
 # --- the library's models (docs/model.md §3.13) ----------------------------------------------
 

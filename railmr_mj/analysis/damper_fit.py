@@ -54,7 +54,7 @@ from railmr_mj.model.dampers.spencer_laws import pack_laws
 from railmr_mj.model.mr_damper import POLY_ORDER, pack_params
 from railmr_mj.model.params import DamperModelParams, MRDamperParams
 
-__all__ = ["DamperFit", "FitError", "FITTED", "fit_spencer", "simulate_record", "nrmse", "STARTS",
+__all__ = ["DamperFit", "FitError", "FitExplainsNothing", "MAX_RESIDUAL_RATIO", "residual_ratio", "FITTED", "fit_spencer", "simulate_record", "nrmse", "STARTS",
            "SEARCH_RATE_HZ", "FitModel", "FIT_MODELS", "fit_damper", "fit_library_model"]
 
 Damper = MRDamperParams | DamperModelParams  # a Spencer damper or one of the library's
@@ -73,10 +73,29 @@ _SPREAD = 1.0  # natural-log half-width of the random starts around the data's s
 _MAX_SUBSTEP = 5e-5  # s: the engines' default damper sub-step (docs/model.md §3.5)
 _LOG_MAX = math.log(sys.float_info.max)  # the largest x with a finite e^x
 _A_START = 301.0  # Spencer et al.'s A (held; see the module docstring)
+# A fit is refused when its RMS residual is above this fraction of the training force's standard
+# deviation (what the best constant force leaves): it explains < 19 % of the force's variance
+# about its mean. Pure noise fits at ≈ 1.0 (a load-cell offset cannot hide it, as it would a raw
+# NRMSE threshold: 500 N of noise on a 2 kN offset fits at NRMSE 0.23); a damper's record
+# with 1 % noise fits at about 0.01.
+MAX_RESIDUAL_RATIO = 0.9
 
 
 class FitError(ValueError):
     """A fit that cannot be made or did not converge (one line)."""
+
+
+class FitExplainsNothing(FitError):
+    """A fit no better than a constant force (:data:`MAX_RESIDUAL_RATIO`): no damper in the
+    records. ``nrmse`` and ``ratio`` are the fit's training NRMSE and its residual ratio
+    (:func:`residual_ratio`), ``limit`` the ratio it had to stay below."""
+
+    def __init__(self, nrmse: float, ratio: float, limit: float) -> None:
+        self.nrmse, self.ratio, self.limit = nrmse, ratio, limit
+        super().__init__(f"the fit explains nothing of the force: NRMSE {nrmse:.4f}, its residual "
+                         f"{ratio:.3f} of the force's standard deviation (a constant force's), above "
+                         f"{limit:g}: the force looks unrelated to the motion and the command "
+                         "(noise, or the wrong column?)")
 
 
 @dataclass(frozen=True)
@@ -420,14 +439,33 @@ FIT_MODELS: dict[str, FitModel] = {
 
 
 def fit_damper(model: str, records: Sequence[DamperRecord], validate: Sequence[DamperRecord] = (),
-               seed: int = 0, starts: int = STARTS,
-               progress: Callable[[str], None] | None = None) -> DamperFit:
-    """Identify a damper of ``model`` (:data:`FIT_MODELS`) from ``records``; FitError in one line."""
+               seed: int = 0, starts: int = STARTS, progress: Callable[[str], None] | None = None,
+               max_residual_ratio: float | None = MAX_RESIDUAL_RATIO) -> DamperFit:
+    """Identify a damper of ``model`` (:data:`FIT_MODELS`) from ``records``; FitError in one line.
+
+    A fit whose :func:`residual_ratio` on ``records`` is above ``max_residual_ratio`` (None: no
+    limit) raises :class:`FitExplainsNothing`: it explains next to nothing of the force.
+    """
     if model == SPENCER:
-        return fit_spencer(records, validate, seed=seed, starts=starts, progress=progress)
-    if model not in FIT_MODELS:
+        fit = fit_spencer(records, validate, seed=seed, starts=starts, progress=progress)
+    elif model not in FIT_MODELS:
         raise FitError(f"no fit for damper model {model!r} (models: {', '.join(FIT_MODELS)})")
-    return fit_library_model(FIT_MODELS[model], records, validate, seed, starts, progress)
+    else:
+        fit = fit_library_model(FIT_MODELS[model], records, validate, seed, starts, progress)
+    ratio = residual_ratio(fit, records)
+    if max_residual_ratio is not None and not ratio <= max_residual_ratio:
+        raise FitExplainsNothing(fit.nrmse_train, ratio, max_residual_ratio)
+    return fit
+
+
+def residual_ratio(fit: DamperFit, records: Sequence[DamperRecord]) -> float:
+    """rms(F_model − F)/std(F) over all samples of the training ``records``: the fit's residual
+    against the best constant force's (1: the fit explains nothing; 1 − ratio² is the share of
+    the force's variance about its mean that it explains). From the fit's NRMSE, whose reference
+    is rms(F): ratio = NRMSE·rms(F)/std(F)."""
+    f = np.concatenate([r.force for r in records])
+    spread = float(np.std(f))
+    return float(fit.nrmse_train * math.sqrt(np.mean(f ** 2)) / spread) if spread > 0 else math.inf
 
 
 class _Coordinates:

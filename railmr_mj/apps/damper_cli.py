@@ -26,7 +26,16 @@ from typing import Any
 import numpy as np
 
 from railmr_mj import defaults
-from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
+from railmr_mj.analysis.damper_fit import (
+    FIT_MODELS,
+    MAX_RESIDUAL_RATIO,
+    Damper,
+    DamperFit,
+    FitExplainsNothing,
+    fit_damper,
+    nrmse,
+    simulate_record,
+)
 from railmr_mj.analysis.damper_map import parse_axis
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.damper_map_run import run_map
@@ -68,6 +77,11 @@ def add_fit_arguments(p: argparse.ArgumentParser) -> None:
                    help="records scored but not fitted (the validation NRMSE)")
     _common(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the global stage's random starts (default 0)")
+    p.add_argument("--max-residual-ratio", type=float, default=MAX_RESIDUAL_RATIO, metavar="R",
+                   help="refuse a fit (exit 2, nothing written) whose RMS residual is above R times the "
+                        "training force's standard deviation, what a constant force leaves (default "
+                        f"{MAX_RESIDUAL_RATIO:g}: it explains under 19 %% of the force's variance; 1: "
+                        "refuse only a fit no better than a constant force)")
     p.add_argument("--out", metavar="DIR", required=True, help="write fit.json, damper.toml and the figures here")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
 
@@ -171,10 +185,17 @@ def _records(paths: list[str], unit: str) -> list[DamperRecord]:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
+    limit = args.max_residual_ratio
+    if not 0 < limit <= 1:  # above 1 a fit worse than a constant force would count as one
+        raise ValueError(f"--max-residual-ratio must be in (0, 1], got {limit!r}")
     train, test = _records(args.data, args.length_unit), _records(args.validate, args.length_unit)
     progress = None if args.no_progress else (
         lambda line: print(f"railmr damper fit: {line}", file=sys.stderr, flush=True))
-    fit = fit_damper(args.model, train, test, seed=args.seed, progress=progress)
+    try:
+        fit = fit_damper(args.model, train, test, seed=args.seed, progress=progress, max_residual_ratio=limit)
+    except FitExplainsNothing as exc:  # before --out is touched: no file is taken for a fit
+        raise ValueError(f"{exc}; no fit.json or damper.toml written (--max-residual-ratio sets "
+                         "the limit)") from None
     out = Path(args.out)
     with folder_lock(out):
         doc = fit_report(fit, train, test)
