@@ -354,6 +354,7 @@ def cmd_damper_demo(args: argparse.Namespace) -> int:
 # --- validate ---------------------------------------------------------------------------
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    bounds.check_seed(args.seed)  # as run's: a negative seed was numpy's unnamed error, 2**64 accepted
     if args.model == "full":
         return _validate_full(args)
     if args.speed_kmh is not None:

@@ -46,6 +46,7 @@ from railmr_mj.apps.run_args import add_damper, add_design_model, add_speeds, ad
 from railmr_mj.apps.study_folder import EXISTING, add_existing, existing_choice
 from railmr_mj.apps.sweep import SweepError, preflight, run_cases
 from railmr_mj.apps.sweep_files import read_json, run_folder, table_row
+from railmr_mj.apps.sweep_run import check_workers
 from railmr_mj.jsonable import dumps
 from railmr_mj.messages import unknown_name
 from railmr_mj.model.track_level import SPELLINGS
@@ -138,6 +139,7 @@ def run_compare(spec: CompareSpec, out: str | Path, workers: int | None = None,
     if existing not in EXISTING:
         raise SweepError(unknown_name("existing", existing, EXISTING))
     nominal_cases(spec)  # a design model the car body cannot have fails before any file is written
+    check_workers(workers, dask_scheduler)  # not after the best-passive search and its files
     with folder_lock(out):
         # Checked before the folder is touched: a comparison refused here (a step, a length,
         # a speed that aliases the track) neither moves an earlier study aside nor records its spec.

@@ -54,6 +54,7 @@ from railmr_mj.model.damper_record import (
 from railmr_mj.model.mr_damper import POLY_ORDER
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
 from railmr_mj.model.track_level import SPELLINGS
+from railmr_mj.sim.bounds import check_seed
 from railmr_mj.sim.engines import ENGINES
 
 __all__ = ["add_fit_arguments", "add_check_arguments", "add_map_arguments", "cmd_fit", "cmd_check", "cmd_map",
@@ -185,6 +186,7 @@ def _records(paths: list[str], unit: str) -> list[DamperRecord]:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
+    check_seed(args.seed)  # a negative one was numpy's unnamed "expected non-negative integer"
     limit = args.max_residual_ratio
     if not 0 < limit <= 1:  # above 1 a fit worse than a constant force would count as one
         raise ValueError(f"--max-residual-ratio must be in (0, 1], got {limit!r}")

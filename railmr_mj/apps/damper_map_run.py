@@ -30,6 +30,7 @@ from railmr_mj.apps.damper_map_spec import (
 from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.study_folder import StudyMismatch, differing_keys, jsonable_spec, move_aside
 from railmr_mj.apps.sweep import SweepReport, run_cases
+from railmr_mj.apps.sweep_run import check_workers
 from railmr_mj.jsonable import dumps
 
 __all__ = ["run_map", "settle_map", "SPEC_FILE"]
@@ -63,11 +64,14 @@ def run_map(spec: MapSpec, out: str | Path, workers: int | None = None, dask_sch
     """Run (or resume) the map into ``out``; write map.json, map.md and map.png. The folder is
     locked for the call."""
     out = Path(out)
+    check_workers(workers, dask_scheduler)  # not after the passive-best searches and their files
     with folder_lock(out):
         settle_map(spec, out, replace)
         start = time.perf_counter()
-        atomic_io.write_text(out / SPEC_FILE, json.dumps(spec.to_dict(), indent=2) + "\n")
         cases, best = map_cases(spec, out, log)
+        # Recorded once its cases are built (a bad --params, a search that diverges): a refused
+        # map leaves no spec to refuse the corrected command as "another map".
+        atomic_io.write_text(out / SPEC_FILE, json.dumps(spec.to_dict(), indent=2) + "\n")
         labels = {c.case.run_id: _label(c, spec.law) for c in cases if c.kind in (KIND_PASSIVE_BEST, KIND_BAND, KIND_UNBOUNDED)}
         report = run_cases([c.case for c in cases], out, workers, dask_scheduler, progress, labels=labels)
         runs = {"total": report.total, "skipped": report.skipped, "completed": report.completed,

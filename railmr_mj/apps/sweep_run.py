@@ -49,7 +49,7 @@ from railmr_mj.messages import one_line, unknown_name
 from railmr_mj.model.params import ParamsError
 from railmr_mj.model.track import TrackError
 
-__all__ = ["SweepReport", "run_sweep", "run_cases", "preflight", "MAX_WORKERS_PER_CORE"]
+__all__ = ["SweepReport", "run_sweep", "run_cases", "preflight", "check_workers", "MAX_WORKERS_PER_CORE"]
 
 
 @dataclass
@@ -274,6 +274,12 @@ _SHOWN = {"speeds": "speed_kmh"}  # the spelling of the flag and the sweep files
 
 
 MAX_WORKERS_PER_CORE = 4  # local pool processes per core (each holds a simulation stack)
+
+
+def check_workers(workers: int | None, dask_scheduler: str | None = None) -> None:
+    """A bad ``--workers`` as its one-line SweepError: for the studies that run searches before
+    their cases (``compare``, ``damper map``), so that it fails before any file is written."""
+    _backend(dask_scheduler, workers, 1)
 
 
 def _backend(dask_scheduler: str | None, workers: int | None, n_pending: int) -> tuple[str, int]:

@@ -21,6 +21,8 @@ named.
 from __future__ import annotations
 
 import csv
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -44,6 +46,7 @@ MAX_DURATION = 600.0
 MIN_STROKE = 1e-9  # m: a displacement span below a nanometre is no motion a test rig makes
 MIN_FORCE_SPAN = 1e-6  # N: a force span below a micronewton is no damper force a load cell reads
 MAX_SAMPLES = 20_000_000  # a bound on memory (about 1 GB of columns)
+MAX_BYTES = 4 << 30  # a file's size: MAX_SAMPLES rows of five 25-character numbers fit (2.5 GB)
 _STEP_TOLERANCE = 0.01  # relative spread of the sample step accepted as constant
 
 
@@ -122,6 +125,12 @@ def read_damper_csv(path: str | Path, length_unit: str = "m") -> DamperRecord:
 def _read_columns(path: Path) -> dict[str, np.ndarray]:
     try:
         with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
+            info = os.fstat(fh.fileno())
+            if not stat.S_ISREG(info.st_mode):  # /dev/zero would be read until memory runs out
+                raise DamperDataError(f"{path}: not a regular file, so not a damper record")
+            if info.st_size > MAX_BYTES:
+                raise DamperDataError(f"{path}: larger than {MAX_BYTES} bytes, so not a damper record; "
+                                      "decimate it")
             rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise DamperDataError(f"damper record not found: {path}") from None
