@@ -190,6 +190,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     limit = args.max_residual_ratio
     if not 0 < limit <= 1:  # above 1 a fit worse than a constant force would count as one
         raise ValueError(f"--max-residual-ratio must be in (0, 1], got {limit!r}")
+    out = Path(args.out)
+    _check_folder(out)
     train, test = _records(args.data, args.length_unit), _records(args.validate, args.length_unit)
     progress = None if args.no_progress else (
         lambda line: print(f"railmr damper fit: {line}", file=sys.stderr, flush=True))
@@ -198,7 +200,6 @@ def cmd_fit(args: argparse.Namespace) -> int:
     except FitExplainsNothing as exc:  # before --out is touched: no file is taken for a fit
         raise ValueError(f"{exc}; no fit.json or damper.toml written (--max-residual-ratio sets "
                          "the limit)") from None
-    out = Path(args.out)
     with folder_lock(out):
         doc = fit_report(fit, train, test)
         # The figures first, the result files last: a failure while drawing leaves no fit.json
@@ -208,6 +209,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
         atomic_io.write_text(out / "damper.toml", damper_toml(fit.params, doc))
     print(dumps(doc) if args.json else _summary(fit, out))
     return 0
+
+
+def _check_folder(out: Path) -> None:
+    """``--out`` can be a folder: checked before a fit of minutes, not when its files are due."""
+    existing = next(p for p in (out.absolute(), *out.absolute().parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"--out {out}: {existing} is a file, not a folder")
 
 
 def cmd_check(args: argparse.Namespace) -> int:
