@@ -222,34 +222,30 @@ def test_one_diverging_run_in_a_batch_fails_alone():
         run_batch([good[0], bad])
 
 
-@pytest.mark.slow  # about 1 s: three short batches of two modes
+@pytest.mark.slow  # about 1 s: four short batches
 def test_a_run_whose_set_up_fails_fails_alone_with_its_error():
     """A direct call with failed="error": a run whose set-up fails (its track is too short for
     it), one that cannot batch (sensor noise) and one that diverges each come back as that run's
     RunFailure with its own error, and the others finish bit for bit as a batch without them
     (a fixed voltage and a compiled law); "none" gives None there; the default raises the set-up
     error as the single run does."""
-    def good():
-        return [RunSpec(level="paper", mode=m, duration=0.05, settle=0.0, seed=s).scenario()
-                for m, s in (("passive-on", 1), ("skyhook", 2))]
+    def spec(mode, seed, level="paper", **kw):
+        return RunSpec(level=level, mode=mode, duration=0.05, settle=0.0, seed=seed, **kw)
 
-    def short():  # wheelset 4 starts 1 km before the profile: a TrackError when the inputs are built
-        sc = RunSpec(level="paper", mode="passive-on", duration=0.05, settle=0.0, seed=4).scenario()
-        return dataclasses.replace(sc, profile=dataclasses.replace(sc.profile, start=-1e3))
-
-    noisy = RunSpec(level="paper", mode="skyhook", duration=0.05, settle=0.0, seed=5,
-                    sensor_noise=0.01).scenario()
-    diverging = RunSpec(level=1e5, mode="passive-on", duration=0.05, settle=0.0, seed=3).scenario()
-    g = good()
-    out = run_batch([noisy, g[0], short(), g[1], diverging], failed="error")
+    fixed = spec("passive-on", 1).scenario()  # no controller object: reusable across batches
+    sc = spec("passive-on", 4).scenario()  # wheelset 4 starts 1 km before the profile: a TrackError
+    short = dataclasses.replace(sc, profile=dataclasses.replace(sc.profile, start=-1e3))
+    noisy = spec("skyhook", 5, sensor_noise=0.01).scenario()
+    diverging = spec("passive-on", 3, level=1e5).scenario()
+    out = run_batch([noisy, fixed, short, spec("skyhook", 2).scenario(), diverging], failed="error")
     assert [type(r).__name__ for r in out] == ["RunFailure", "Result", "RunFailure", "Result", "RunFailure"]
     assert [r.index for r in out if isinstance(r, RunFailure)] == [0, 2, 4]
     assert isinstance(out[0].error, BatchError) and "sensor noise" in out[0].message
     assert isinstance(out[2].error, TrackError) and "before the start" in out[2].message
     assert isinstance(out[4].error, SimulationDiverged) and out[4].message.startswith("batched run 4")
-    for got, want in zip((out[1], out[3]), run_batch(good()), strict=True):
+    for got, want in zip((out[1], out[3]), run_batch([fixed, spec("skyhook", 2).scenario()]), strict=True):
         for name in ("q", "qd", "force", "voltage_command", "voltage", "passenger"):
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
-    assert run_batch([short(), *good()], failed="none")[0] is None
+    assert run_batch([short, fixed], failed="none")[0] is None
     with pytest.raises(TrackError, match="before the start"):
-        run_batch([*good(), short()])
+        run_batch([fixed, short])
