@@ -53,10 +53,25 @@ def _package_roots() -> list[Path]:
     return [here.parent / name for name in PACKAGES]
 
 
+_PACKAGE_SOURCES: list[Path] = []  # the two packages' kernel files, found once per process
+
+
 def kernel_sources(roots: list[Path] | None = None) -> list[Path]:
-    """Every ``.py`` file under ``roots`` (default: the two packages) that imports numba, sorted."""
-    return [p for root in (_package_roots() if roots is None else roots)
-            for p in sorted(root.rglob("*.py")) if _USES_NUMBA.search(p.read_bytes())]
+    """Every ``.py`` file under ``roots`` (default: the two packages) that imports numba, sorted.
+
+    The packages' list is searched once per process (reading every source: about 45 ms, which
+    every simulating command paid through :func:`warm_marker`, so each in-process CLI call of
+    the tests); which files import numba does not change while railmr runs, and the marker
+    still reads each file's modification time at every call."""
+    if roots is None:
+        if not _PACKAGE_SOURCES:
+            _PACKAGE_SOURCES.extend(_kernel_files(_package_roots()))
+        return list(_PACKAGE_SOURCES)
+    return _kernel_files(roots)
+
+
+def _kernel_files(roots: list[Path]) -> list[Path]:
+    return [p for root in roots for p in sorted(root.rglob("*.py")) if _USES_NUMBA.search(p.read_bytes())]
 
 
 def source_hash(roots: list[Path] | None = None) -> str:
