@@ -168,7 +168,6 @@ def _refusals(scenarios: Sequence[Scenario], alone: bool) -> dict[int, Exception
         if out and not alone:
             break
     return out
-    return out
 
 
 @njit(cache=True, parallel=True)
