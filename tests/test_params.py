@@ -4,6 +4,7 @@
 import pytest
 
 from railmr_mj.model.params import ParamsError, calibration_target, default_params, load_params
+from railmr_mj.model.vehicle_full import load_full_params
 
 
 def write(tmp_path, text):
@@ -83,3 +84,20 @@ def test_the_calibration_target_is_shipped_data_a_user_file_cannot_change(tmp_pa
     f.write_text("[calibration]\npassive_vertical_rms = 1.0\n")
     with pytest.raises(ParamsError, match=r"unknown section \[calibration\]"):
         load_params(f)
+
+
+def test_a_bad_value_names_the_file_it_came_from(tmp_path):
+    """A bad value of a vehicle file, or of a full vehicle's parameter file, is refused naming
+    that file, not the shipped one it overrides; a device given as a vehicle file is refused as
+    not a regular file, not as missing (docs/reliability.md)."""
+    vehicle = tmp_path / "mine.toml"
+    vehicle.write_text("[vehicle]\nmc = -5.0\n")
+    with pytest.raises(ParamsError, match=r"^.*mine\.toml: \[vehicle\] mc must be > 0"):
+        load_params(vehicle=str(vehicle))
+    full = tmp_path / "full.toml"
+    full.write_text("[mr_damper]\nc0a = -1\n")
+    with pytest.raises(ParamsError, match=r"full\.toml: \[mr_damper\] c0a must be > 0"):
+        load_full_params(full)
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(ParamsError, match="not a regular file"):
+        load_params(vehicle=str(tmp_path / "folder.toml"))

@@ -42,6 +42,7 @@ __all__ = [
     "MAX_BENDING_MODES",
     "Params",
     "load_params",
+    "check_sections",
     "read_toml",
     "params_to_toml",
     "default_params",
@@ -456,7 +457,22 @@ def _merge(base: dict[str, dict[str, Any]], override: Mapping[str, Any], source:
                 raise ParamsError(
                     f"{source}: unknown key {short(key)} in [{section}]{_closest(key, keys)}"
                 )
+            # Checked here too, so that a bad value names the file it came from (_build checks
+            # the merged values again, naming the run's parameter file).
+            _check_value(section, key, value, SECTIONS[section].RULES[key], source)
             base[section][key] = value
+
+
+def check_sections(override: Mapping[str, Any], source: str) -> None:
+    """Check ``override`` ({section: {key: value}} of the shipped file's sections) as
+    :func:`load_params` would, naming ``source`` (a file of the user's) in the error.
+
+    Raises
+    ------
+    ParamsError
+        An unknown section or key, a value that breaks its rule.
+    """
+    _merge(_shipped_values(), override, source)
 
 
 def _build(values: Mapping[str, Mapping[str, Any]], source: str) -> Params:
@@ -659,8 +675,10 @@ def vehicle_path(vehicle: str) -> Traversable | Path:
     """
     if is_vehicle_file(vehicle):
         path = Path(vehicle).expanduser()
-        if not path.is_file():
+        if not path.exists():
             raise ParamsError(f"vehicle file not found: {vehicle}")
+        if not path.is_file():
+            raise ParamsError(f"{vehicle}: not a regular file, so not a vehicle file")
         return path
     if vehicle not in VEHICLES:
         raise ParamsError(f"unknown vehicle {short(vehicle)}{_closest(vehicle, list(VEHICLES))} "

@@ -45,6 +45,7 @@ from railmr_mj.model.params import (
     SECTIONS,
     Params,
     ParamsError,
+    check_sections,
     damper_path,
     is_damper_file,
     load_params,
@@ -295,6 +296,8 @@ def load_full_params(path: str | Path | None = None,
             if section not in valid or not isinstance(table, Mapping):
                 raise ParamsError(f"{source}: [{section}] is no table of the full vehicle's "
                                   f"(valid: {', '.join(valid)})")
+            if section in _PAPER_SECTIONS:  # a bad value names the user's file, not "overrides"
+                check_sections({section: table}, source)
             merged.setdefault(section, {}).update(table)
     merged.pop("source", None)
     # Checked here too, though only the nonlinear scans use it: a bad value is refused wherever
