@@ -264,23 +264,26 @@ def compile_contacts(model: mujoco.MjModel, bound: Sequence[BoundContact]) -> Co
 
 
 @njit(cache=True)
-def _apply_ft(target, cdof, com, point, chain, f0, f1, f2, t0, t1, t2):  # pragma: no cover
-    """``mj_applyFT`` of the force (f0, f1, f2) and torque (t0, t1, t2) at ``point`` on a body
-    whose DOF chain is ``chain``: MuJoCo's own arithmetic (``mj_jac``: jacp = cdof_lin +
-    cdof_ang × (p − com), jacr = cdof_ang; ``mju_mulMatTVec`` from zero, skipping zero
-    components; the force's then the torque's part added to the target), so the sums are
-    MuJoCo's bit for bit. The DOFs off the chain get MuJoCo's zeros, which change nothing."""
+def _apply_ft(target, cdof, point, com, ints, i, f0, f1, f2, t0, t1, t2):  # pragma: no cover
+    """``mj_applyFT`` of the force (f0, f1, f2) and torque (t0, t1, t2) at ``point`` (a
+    3-tuple) on contact ``i``'s body, whose subtree centre of mass is ``com`` (a 3-tuple) and
+    whose DOF chain is ``ints[i, 5:5 + ints[i, 4]]``: MuJoCo's own arithmetic (``mj_jac``:
+    jacp = cdof_lin + cdof_ang × (p − com), jacr = cdof_ang; ``mju_mulMatTVec`` from zero,
+    skipping zero components; the force's then the torque's part added to the target), so the
+    sums are MuJoCo's bit for bit. The DOFs off the chain get MuJoCo's zeros, which change
+    nothing."""
     o0, o1, o2 = point[0] - com[0], point[1] - com[1], point[2] - com[2]
-    for i in chain:
-        a0, a1, a2 = cdof[i, 0], cdof[i, 1], cdof[i, 2]
+    for c in range(ints[i, 4]):
+        j = ints[i, 5 + c]
+        a0, a1, a2 = cdof[j, 0], cdof[j, 1], cdof[j, 2]
         q = 0.0
         if f0 != 0.0:
-            q += (cdof[i, 3] + (a1 * o2 - a2 * o1)) * f0
+            q += (cdof[j, 3] + (a1 * o2 - a2 * o1)) * f0
         if f1 != 0.0:
-            q += (cdof[i, 4] + (a2 * o0 - a0 * o2)) * f1
+            q += (cdof[j, 4] + (a2 * o0 - a0 * o2)) * f1
         if f2 != 0.0:
-            q += (cdof[i, 5] + (a0 * o1 - a1 * o0)) * f2
-        target[i] += q
+            q += (cdof[j, 5] + (a0 * o1 - a1 * o0)) * f2
+        target[j] += q
         r = 0.0
         if t0 != 0.0:
             r += a0 * t0
@@ -288,7 +291,19 @@ def _apply_ft(target, cdof, com, point, chain, f0, f1, f2, t0, t1, t2):  # pragm
             r += a1 * t1
         if t2 != 0.0:
             r += a2 * t2
-        target[i] += r
+        target[j] += r
+
+
+@njit(cache=True)
+def _site_motion(site_xpos, cvel, com, body, site, side, b0, rail):  # pragma: no cover
+    """A contact site's angular and linear velocity (ω0, ω1, ω2, v0, v1, v2: ``mj_objectVelocity``
+    in the world orientation, ``mju_transformSpatial`` of its body's ``cvel`` from the subtree
+    centre of mass ``com``) and its lateral offset Δ from its rail at ``rail`` (m)."""
+    p0, p1, p2 = site_xpos[site, 0], site_xpos[site, 1], site_xpos[site, 2]
+    d0, d1, d2 = p0 - com[0], p1 - com[1], p2 - com[2]
+    v0, v1, v2 = cvel[body, 0], cvel[body, 1], cvel[body, 2]
+    return (v0, v1, v2, cvel[body, 3] - (d1 * v2 - d2 * v1), cvel[body, 4] - (d2 * v0 - d0 * v2),
+            cvel[body, 5] - (d0 * v1 - d1 * v0), p1 - (side * b0 + rail))
 
 
 @njit(cache=True)
@@ -303,63 +318,62 @@ def contact_kernel(time, speed, target, site_xpos, site_xmat, cvel, subtree_com,
     ``record`` (K, c): each contact's lateral force at the evaluations on the sample times (as
     ``LateralTrack.record``; no rows: none kept). ``yaw`` (a, 4): actuator id, act address, k,
     c of the yaw dampers whose ḟ = k·δ̇ − (k/c)·f goes into ``ctrl`` (integrator dynamics,
-    ``lateral_full.rolling``); no rows: none."""
+    ``lateral_full.rolling``); no rows: none.
+
+    Scalars and indices throughout, no array views (rows of ``site_xpos`` …) and no
+    temporary array: each view costs numba two reference counts, which were a third of the
+    call (docs/performance.md, "Full vehicle")."""
     last = y.shape[0] - 1
     s = time / dt
     k = 0 if last == 0 else min(max(int(s), 0), last - 1)
     hit = int(math.floor(s + 0.5))
     keep = record.shape[0] > 0 and abs(s - hit) < 0.25 and 0 <= hit <= last
-    frames = np.empty((2, 7))  # per wheel: ω (3), v (3), Δ
     for i in range(coef.shape[0]):
         lam, r0, b0, normal = coef[i, 0], coef[i, 1], coef[i, 2], coef[i, 3]
         f11, f22, f23, f33 = coef[i, 4], coef[i, 5], coef[i, 6], coef[i, 7]
-        body = ints[i, 2]
-        com = subtree_com[ints[i, 3]]
-        chain = ints[i, 5:5 + ints[i, 4]]
-        for w in range(2):
-            side = 1.0 if w == 0 else -1.0
-            rail = y[0, i, w] if last == 0 else y[k, i, w] + (s - k) * slope[k, i, w]
-            p = site_xpos[ints[i, w]]
-            # mj_objectVelocity (world orientation): mju_transformSpatial of the body's cvel
-            d0, d1, d2 = p[0] - com[0], p[1] - com[1], p[2] - com[2]
-            v = cvel[body]
-            frames[w, 0], frames[w, 1], frames[w, 2] = v[0], v[1], v[2]
-            frames[w, 3] = v[3] - (d1 * v[2] - d2 * v[1])
-            frames[w, 4] = v[4] - (d2 * v[0] - d0 * v[2])
-            frames[w, 5] = v[5] - (d0 * v[1] - d1 * v[0])
-            frames[w, 6] = p[1] - (side * b0 + rail)
-        roll = lam * (frames[0, 6] + frames[1, 6]) / (2.0 * b0)
+        body, root = ints[i, 2], ints[i, 3]
+        com = (subtree_com[root, 0], subtree_com[root, 1], subtree_com[root, 2])
+        rail_l = y[0, i, 0] if last == 0 else y[k, i, 0] + (s - k) * slope[k, i, 0]
+        rail_r = y[0, i, 1] if last == 0 else y[k, i, 1] + (s - k) * slope[k, i, 1]
+        left = _site_motion(site_xpos, cvel, com, body, ints[i, 0], 1.0, b0, rail_l)
+        right = _site_motion(site_xpos, cvel, com, body, ints[i, 1], -1.0, b0, rail_r)
+        roll = lam * (left[6] + right[6]) / (2.0 * b0)
         fy_total = 0.0
         for w in range(2):
             side = 1.0 if w == 0 else -1.0
-            x = site_xmat[ints[i, w]]
-            ex0, ex1, ex2 = x[0], x[3], x[6]
-            ey0, ey1, ey2 = x[1], x[4], x[7]
-            ez0, ez1, ez2 = x[2], x[5], x[8]
-            delta = frames[w, 6]
+            v = left if w == 0 else right
+            site = ints[i, w]
+            ex0, ex1, ex2 = site_xmat[site, 0], site_xmat[site, 3], site_xmat[site, 6]
+            ey0, ey1, ey2 = site_xmat[site, 1], site_xmat[site, 4], site_xmat[site, 7]
+            ez0, ez1, ez2 = site_xmat[site, 2], site_xmat[site, 5], site_xmat[site, 8]
+            delta = v[6]
             roll_speed = speed * (r0 + side * lam * delta) / r0
-            w0 = frames[w, 3] + speed - roll_speed * ex0
-            w1 = frames[w, 4] - roll_speed * ex1
-            w2 = frames[w, 5] - roll_speed * ex2
+            w0 = v[3] + speed - roll_speed * ex0
+            w1 = v[4] - roll_speed * ex1
+            w2 = v[5] - roll_speed * ex2
             xi_x = (w0 * ex0 + w1 * ex1 + w2 * ex2) / speed
             xi_y = (w0 * ey0 + w1 * ey1 + w2 * ey2) / speed
-            yaw_rate = frames[w, 0] * ez0 + frames[w, 1] * ez1 + frames[w, 2] * ez2
+            yaw_rate = v[0] * ez0 + v[1] * ez1 + v[2] * ez2
             spin = (yaw_rate - side * lam * speed / r0) / speed
             fx = -f11 * xi_x
             fy = -f22 * xi_y - f23 * spin + normal * (-side * lam - roll)
             mz = f23 * xi_y - f33 * spin
             g1 = fx * ex1 + fy * ey1
-            _apply_ft(target, cdof, com, site_xpos[ints[i, w]], chain, fx * ex0 + fy * ey0, g1,
+            point = (site_xpos[site, 0], site_xpos[site, 1], site_xpos[site, 2])
+            _apply_ft(target, cdof, point, com, ints, i, fx * ex0 + fy * ey0, g1,
                       fx * ex2 + fy * ey2, mz * ez0, mz * ez1, mz * ez2)
             fy_total += g1
         if keep:
             record[hit, i] = fy_total
         k_psi = coef[i, 8]
         if k_psi:
-            x = site_xmat[ints[i, 0]]
-            yaw_angle = math.atan2(x[3], x[0])
-            _apply_ft(target, cdof, com, site_xpos[ints[i, 0]], chain, 0.0, 0.0, 0.0,
-                      k_psi * yaw_angle * x[2], k_psi * yaw_angle * x[5], k_psi * yaw_angle * x[8])
+            site = ints[i, 0]
+            x0, x2, x3 = site_xmat[site, 0], site_xmat[site, 2], site_xmat[site, 3]
+            x5, x8 = site_xmat[site, 5], site_xmat[site, 8]
+            yaw_angle = math.atan2(x3, x0)
+            point = (site_xpos[site, 0], site_xpos[site, 1], site_xpos[site, 2])
+            _apply_ft(target, cdof, point, com, ints, i, 0.0, 0.0, 0.0,
+                      k_psi * yaw_angle * x2, k_psi * yaw_angle * x5, k_psi * yaw_angle * x8)
     for j in range(yaw.shape[0]):
         a, kk, cc = int(yaw[j, 0]), yaw[j, 2], yaw[j, 3]
         rate = kk * actuator_velocity[a] - (kk / cc) * act[int(yaw[j, 1])]
