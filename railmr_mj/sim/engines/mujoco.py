@@ -50,13 +50,14 @@ _INTEGRATE = {"RK4": stepping.RK4, "Euler": stepping.EULER, "implicit": stepping
 _SEGMENT = 64  # engine steps between MuJoCo warning and state checks (and progress updates)
 
 
-_BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-        mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADCTRL)
+_BAD = np.array([mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                 mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADCTRL], dtype=int)
 
 
 def _mujoco_warned(data: mujoco.MjData) -> bool:
-    """MuJoCo met bad values (it then resets the simulation and carries on)."""
-    return any(data.warning[w].number for w in _BAD)
+    """MuJoCo met bad values (it then resets the simulation and carries on). One view of the
+    warning counters, not a binding's struct per warning: it runs every segment."""
+    return bool(data.warning.number[_BAD].any())
 
 
 @dataclass
