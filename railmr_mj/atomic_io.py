@@ -18,12 +18,13 @@ import hashlib
 import io
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Iterator, Mapping
 
 import numpy as np
 
-__all__ = ["write_bytes", "write_text", "write_npz", "replacing", "file_mode"]
+__all__ = ["write_bytes", "write_text", "write_npz", "npz_headers", "replacing", "file_mode"]
 
 
 def file_mode() -> int:
@@ -84,20 +85,44 @@ def write_text(path: str | Path, text: str) -> str:
 
 
 def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray]) -> str:
-    """A compressed ``.npz`` of ``arrays``, written atomically and reopened to check that every
-    array is there with its shape and values; returns the file's SHA-256."""
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    """An ``.npz`` of ``arrays`` (stored, not compressed: ``np.savez``), written atomically and
+    checked; returns the file's SHA-256.
+
+    The check: the file reads back byte for byte as ``np.savez`` made it (:func:`write_bytes`:
+    every array's bytes, each float's bit pattern, NaN included), and reopened as an archive it
+    lists every array with its dtype and shape (:func:`npz_headers`). Why stored: zlib
+    (``np.savez_compressed``) took 0.7–1 s for a 10 s run's 10 MB, 2–3× the run's simulation,
+    for 20 % less size (simulated signals compress little); ``np.load`` reads both forms alike.
+    """
+    # A buffer of the archive's size up front: growing one 10 MB buffer by doubling took as
+    # long as writing the file.
+    size = sum(np.asarray(v).nbytes for v in arrays.values()) + 1024 * (len(arrays) + 4)
+    buf = io.BytesIO(bytes(size))
+    np.savez(buf, **arrays)
+    buf.truncate()
+    expected = {f"{name}.npy": (np.asarray(value).dtype, np.shape(value)) for name, value in arrays.items()}
 
     def verify(tmp: str) -> None:
-        with np.load(tmp) as data:
-            if sorted(data.files) != sorted(arrays):
-                raise OSError(errno.EIO, "the written archive lacks arrays", str(path))
-            for name, value in arrays.items():
-                if not np.array_equal(data[name], value, equal_nan=True):
-                    raise OSError(errno.EIO, f"array {name} reads back differently", str(path))
+        if npz_headers(tmp) != expected:
+            raise OSError(errno.EIO, "the written archive lacks arrays or reads back differently",
+                          str(path))
 
     return write_bytes(path, buf.getvalue(), verify)
+
+
+def npz_headers(path: str | Path) -> dict[str, tuple[np.dtype, tuple[int, ...]]]:
+    """{member: (dtype, shape)} of an ``.npz`` archive, from each member's ``.npy`` header (no
+    array is read)."""
+    out = {}
+    with zipfile.ZipFile(path) as archive:
+        for name in archive.namelist():
+            with archive.open(name) as member:
+                version = np.lib.format.read_magic(member)
+                read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0)
+                shape, _fortran, dtype = read(member)
+            out[name] = (dtype, shape)
+    return out
 
 
 @contextlib.contextmanager

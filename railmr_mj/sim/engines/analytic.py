@@ -45,6 +45,7 @@ from railmr_mj.sim.scenario import MODELS, POSITION_LIMIT, RATE_LIMIT, Result, S
 from railmr_mj.vocabulary import PASSENGER_POINTS
 
 __all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers",
+           "control_loop",
            "Outputs", "outputs", "FullPlant", "full_plant", "lateral_input_columns",
            "full_diverged_detail"]
 
@@ -212,7 +213,7 @@ def run(sc: Scenario, progress: bool = False) -> Result:
                  dev.f_rest, U[0], Uf[0])
     ctl = port.compiled_loop()
     if ctl is None:
-        _loop(sc, out, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, port, progress)
+        control_loop(sc, out, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, port, progress)
     else:
         _loop_compiled_control(sc, out, S, t, X, U, Uf, W, (Phi, Gu, Gw0, Gw1), dev, ctl, progress)
     port.finish()
@@ -287,8 +288,11 @@ def _loop_compiled_control(sc, out: Outputs, S, t, X, U, Uf, W, disc, dev, ctl, 
     bar.close()
 
 
-def _loop(sc, out: Outputs, S, t, X, U, Uf, W, disc, dev, port, progress) -> None:
-    """Control steps between compiled segments (one engine step each for a Python device)."""
+def control_loop(sc, out: Outputs, S, t, X, U, Uf, W, disc, dev, port, progress) -> None:
+    """Control steps between compiled segments (one engine step each for a Python device).
+
+    Steps rows 0 → ``sc.n_steps`` of X, U, Uf, W (``t`` their times); a chunked run
+    (``sim/chunked_run.py``) calls it on each chunk's rows with the state carried over."""
     Phi, Gu, Gw0, Gw1 = disc
     T, dt = sc.n_steps, sc.dt
     python_device = dev.kernel == KERNEL_PYTHON
@@ -449,7 +453,7 @@ def full_diverged_detail(dofs: Sequence[Dof], state: np.ndarray, speed: float) -
 
 def _run_full(sc: Scenario, progress: bool) -> Result:
     """The full vehicle on the analytic engine: :func:`discretize_foh` and the step loop of the
-    vertical model (``_loop``: the same compiled ``segment``, the same devices) on the
+    vertical model (``control_loop``: the same compiled ``segment``, the same devices) on the
     :class:`FullPlant`'s state; then its Result (docs/model.md §11.7)."""
     start = time.perf_counter()
     p = sc.params
@@ -495,7 +499,7 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
         else:
             ctl = port.compiled_loop()
             if ctl is None:
-                _loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)
+                control_loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)
             else:
                 _loop_compiled_control(sc, out, S, t, X, U, Uf, W, disc, dev, ctl, progress)
     except SimulationDiverged as exc:
