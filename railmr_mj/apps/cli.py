@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -24,7 +25,9 @@ from railmr_mj.apps.atomic_io import quiet_rerun
 from railmr_mj.apps.comfort_table import comfort_table
 from railmr_mj.apps.export import add_export, export_run
 from railmr_mj.apps.folder_lock import folder_lock
+from railmr_mj.apps.long_run import run_long
 from railmr_mj.apps.results_frame import run_frame
+from railmr_mj.apps.series_stream import SERIES_FILE
 from railmr_mj.apps.run_args import (
     add_common,
     add_damper,
@@ -42,7 +45,7 @@ from railmr_mj.model.analytic import build_matrices, modes, state_space
 from railmr_mj.model.params import DEFAULT_DAMPER, DEFAULT_VEHICLE, Params, ParamsError, load_params
 from railmr_mj.model.track import TrackError
 from railmr_mj.model.vehicle_full import load_full_params
-from railmr_mj.sim import bounds
+from railmr_mj.sim import bounds, chunked_run
 from railmr_mj.sim.mujoco.linearize import mujoco_modes
 from railmr_mj.sim.runspec import RunSpec
 from railmr_mj.sim.scenario import MODELS, Result, SimulationDiverged
@@ -112,9 +115,10 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 # --- run --------------------------------------------------------------------------------
 
-def run_report(spec: RunSpec, res: Result, params: Params) -> dict:
-    """The JSON of ``railmr run`` (and of a sweep's summary.json): keys stay, new ones add."""
-    metrics = res.metrics(spec.t_start)
+def run_report(spec: RunSpec, res: Result, params: Params, metrics: dict | None = None) -> dict:
+    """The JSON of ``railmr run`` (and of a sweep's summary.json): keys stay, new ones add.
+    ``metrics``: the run's, when ``res`` is not the whole run (``--chunk``)."""
+    metrics = res.metrics(spec.t_start) if metrics is None else metrics
     report = {"mode": spec.mode, "track": spec.track, "engine": spec.engine,
               "duration_s": spec.duration, "speed_m_s": params.vehicle.V, "seed": spec.seed,
               "level": spec.resolved_level(), "level_label": _level_label(spec),
@@ -271,8 +275,55 @@ def _export_run(folder: Path, r: _Run, formats: list[str]) -> list[Path]:
     return [p for fmt in dict.fromkeys(formats) for p in export_run(frame, _series(r.res), folder, fmt)]
 
 
+def _run_chunked(args: argparse.Namespace, mode: str, folder: Path | None) -> _Run:
+    """One mode of ``run --chunk``: the chunked run (``apps/long_run.py``), with ``folder``
+    (``--out``) its timeseries.arrow and then summary.json (the series' SHA-256 in it), under
+    the folder's lock, as :func:`_write_run` writes a whole run's."""
+    spec = runspec_from_args(args, mode=mode)
+    params = spec.load_params()
+    sc = spec.scenario(params)
+    why = chunked_run.refusal(sc, spec.engine)
+    if why:
+        raise UsageError(f"--chunk: {why}; run without --chunk")
+    progress = spec.duration >= 5 and not args.json
+    lock = folder_lock(folder) if folder is not None else contextlib.nullcontext()
+    with lock:
+        if folder is not None:
+            (folder / "summary.json").unlink(missing_ok=True)  # no stale summary beside a new series
+        run = run_long(sc, spec.t_start, args.chunk, folder, args.decimate, progress)
+        res = run.last
+        res.spec = spec.resolved(params)
+        report = run_report(spec, res, params, run.metrics)
+        if folder is not None:
+            report["manifest"] = _run_manifest(spec, params, res, sc.profile.description)
+            files = {SERIES_FILE: {"sha256": run.digest}}
+            atomic_io.write_text(folder / "summary.json", dumps({**report, "files": files}, indent=2))
+    return _Run(spec, params, res, report, sc.profile.description)
+
+
+def _check_chunk_flags(args: argparse.Namespace) -> None:
+    """--chunk and --decimate: their values, and the flags that need a whole run."""
+    args.chunk, args.decimate = getattr(args, "chunk", None), getattr(args, "decimate", 1)
+    if args.chunk is None:
+        if args.decimate != 1:
+            raise UsageError("--decimate goes with --chunk (the streamed series)")
+        return
+    if not (math.isfinite(args.chunk) and args.chunk > 0):
+        raise UsageError(f"--chunk must be a number of seconds > 0, got {args.chunk}")
+    if args.decimate < 1:
+        raise UsageError(f"--decimate must be a whole number >= 1, got {args.decimate}")
+    if args.rerun or args.export:
+        raise UsageError("--chunk keeps no whole run in memory: no --rerun or --export "
+                         "(they need every array at once)")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     modes = run_modes(args.mode)
+    _check_chunk_flags(args)
+    if args.chunk is not None:  # several modes: one directory per mode, as below
+        folders = [None if not args.out else Path(args.out) if len(modes) == 1 else Path(args.out) / m
+                   for m in modes]
+        return _report_runs(args, [_run_chunked(args, m, f) for m, f in zip(modes, folders)])
     if args.export and not args.out:  # before the runs: a flag that would do nothing is an error
         raise UsageError("--export writes beside summary.json: give --out DIR too")
     runs = [_simulate_mode(args, mode) for mode in modes]
@@ -285,6 +336,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             for path in _export_run(folder, r, args.export or []):
                 if not args.json:
                     print(f"exported: {path}")
+    return _report_runs(args, runs)
+
+
+def _report_runs(args: argparse.Namespace, runs: list[_Run]) -> int:
+    """The printout (or JSON) of ``railmr run``'s runs, then its warnings."""
     reports = [{k: v for k, v in r.report.items() if k != "manifest"} for r in runs]
     if args.json:
         print(dumps(reports[0] if len(runs) == 1 else reports))
@@ -462,6 +518,16 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_arguments(p)
     add_export(p, "with --out: also write results.FMT (the run's row: a sweep's columns) and "
                "timeseries.FMT (one column per signal component); mat: results.mat holds both")
+    p.add_argument("--chunk", type=float, default=None, metavar="SECONDS",
+                   help="step the run in chunks of SECONDS simulated seconds (e.g. 10) and compute "
+                        "the metrics as it goes: memory set by the chunk, not the duration; with "
+                        "--out, timeseries.arrow (Arrow IPC, written chunk by chunk) instead of "
+                        "timeseries.npz; metrics within 1e-9 of the whole run's; analytic engine, "
+                        f"vertical model, modes {', '.join(chunked_run.CHUNK_MODES)} "
+                        "(docs/performance.md, Long runs)")
+    p.add_argument("--decimate", type=int, default=1, metavar="N",
+                   help="with --chunk and --out: timeseries.arrow keeps every N-th sample "
+                        "(default 1: all; the metrics always use every sample)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("view", help="open a recording in the Rerun viewer, or render a screenshot")
