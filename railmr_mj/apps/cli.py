@@ -25,9 +25,8 @@ from railmr_mj.apps.atomic_io import quiet_rerun
 from railmr_mj.apps.comfort_table import comfort_table
 from railmr_mj.apps.export import add_export, export_run
 from railmr_mj.apps.folder_lock import folder_lock
-from railmr_mj.apps.long_run import run_long
+from railmr_mj.apps.long_run import SERIES, run_long
 from railmr_mj.apps.results_frame import run_frame
-from railmr_mj.apps.series_stream import SERIES_FILE
 from railmr_mj.apps.run_args import (
     add_common,
     add_damper,
@@ -37,6 +36,7 @@ from railmr_mj.apps.run_args import (
     runspec_from_args,
     warn_short_run,
 )
+from railmr_mj.apps.series_stream import SERIES_FILE
 from railmr_mj.apps.sweep_case import comfort_notes
 from railmr_mj.jsonable import dumps
 from railmr_mj.manifest import manifest
@@ -159,8 +159,7 @@ def _run_manifest(spec: RunSpec, params: Params, res: Result, profile_descriptio
                     res.wall_time)
 
 
-SERIES = ("t", "q", "qd", "qdd", "passenger", "deflection", "deflection_rate", "force",
-          "force_desired", "voltage_command", "voltage", "rails")  # timeseries.npz's arrays
+# SERIES (from apps/long_run.py, which streams the same arrays): timeseries.npz's arrays
 LATERAL_SERIES = ("lateral", "wheelset_lateral", "creep_force", "lateral_rails")
 """The full model's arrays (Result fields), in timeseries.npz only when the run has them."""
 

@@ -23,7 +23,8 @@ __all__ = ["LongRun", "run_long", "SERIES"]
 
 SERIES = ("t", "q", "qd", "qdd", "passenger", "deflection", "deflection_rate", "force",
           "force_desired", "voltage_command", "voltage", "rails")
-"""The arrays of ``timeseries.npz`` (``cli.SERIES``), in ``timeseries.arrow``'s column order."""
+"""The arrays of ``timeseries.npz`` (``cli.SERIES``, this tuple) and their order in
+``timeseries.arrow``."""
 
 
 class LongRun(NamedTuple):
