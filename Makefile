@@ -41,6 +41,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_damper_fit.py
 	$(VENV)/bin/python benchmarks/bench_full_vehicle.py
 	$(VENV)/bin/python benchmarks/bench_damper_step.py
+	$(VENV)/bin/python benchmarks/bench_long_run.py
 
 # The documentation site (docs/, mkdocs.yml) into site/; any warning fails the build.
 DOCS_STAMP := $(VENV)/.installed-docs
