@@ -144,6 +144,7 @@ def test_run_chunk_out_streams_the_series_and_its_digest(tmp_path, capsys):
     (["--chunk", "1", "--engine", "mujoco"], "analytic-engine runs"),
     (["--chunk", "0"], "--chunk must be a number of seconds > 0"),
     (["--decimate", "3"], "--decimate goes with --chunk"),
+    (["--chunk", "1", "--decimate", "3"], "give --out DIR too"),
     (["--chunk", "1", "--rerun", "x.rrd"], "no --rerun or --export"),
 ])
 def test_run_chunk_refusals_are_one_line_exit_2(extra, words, capsys):

@@ -311,6 +311,8 @@ def _check_chunk_flags(args: argparse.Namespace) -> None:
         raise UsageError(f"--chunk must be a number of seconds > 0, got {args.chunk}")
     if args.decimate < 1:
         raise UsageError(f"--decimate must be a whole number >= 1, got {args.decimate}")
+    if args.decimate != 1 and not args.out:  # a flag that would do nothing is an error
+        raise UsageError("--decimate thins the series timeseries.arrow: give --out DIR too")
     if args.rerun or args.export:
         raise UsageError("--chunk keeps no whole run in memory: no --rerun or --export "
                          "(they need every array at once)")
