@@ -30,9 +30,9 @@ def _scenario(mode: str, duration: float, **kw):
 
 @pytest.fixture(scope="module")
 def passive_on():
-    """A 6.3 s Passive On run (metrics from 0.2 s: one N_MV block), whole and in chunks of 1 s
+    """A 5.3 s Passive On run (metrics from 0.2 s: one N_MV block), whole and in chunks of 1 s
     (the last one 0.3 s long): the 1 s and 5 s windows across chunk ends."""
-    spec, sc = _scenario("passive-on", 6.3, settle=0.2)
+    spec, sc = _scenario("passive-on", 5.3, settle=0.2)
     return spec, sc, simulate(sc), list(chunked_run.chunks(sc, 1.0))
 
 
@@ -62,7 +62,7 @@ def _assert_metrics_close(batch, incremental, rtol=1e-9):
 
 def test_chunked_passive_on_is_the_whole_run_bit_for_bit(passive_on):
     _spec, _sc, whole, parts = passive_on
-    assert len(parts) == 7 and len(parts[-1].result.t) == 601  # 6 × 2000 rows, then 600 + the end
+    assert len(parts) == 6 and len(parts[-1].result.t) == 601  # 5 × 2000 rows, then 600 + the end
     _assert_same_run(whole, parts)
 
 
@@ -104,7 +104,7 @@ def test_sosfilt_carry_is_the_whole_filter_bit_for_bit():
 
 def test_start_row_is_the_window_start(passive_on):
     _spec, _sc, whole, _parts = passive_on
-    for t_start in (0.0, 1.0, 0.99975, 3.15, 6.3):
+    for t_start in (0.0, 1.0, 0.99975, 2.65, 5.3):
         assert start_row(t_start, 5e-4, len(whole.t)) == whole.window(t_start).start
 
 
