@@ -32,7 +32,7 @@ import railmr_mj.analysis.weighting as weighting
 from railmr_mj.metric_registry import METRICS, MetricValues, load_builtins
 from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS
 
-__all__ = ["sosfilt_carry", "RunningComfort", "RunningMetrics", "metric_names", "start_row",
+__all__ = ["sosfilt_carry", "warm", "RunningComfort", "RunningMetrics", "metric_names", "start_row",
            "UnsupportedMetric"]
 
 
@@ -59,6 +59,11 @@ def sosfilt_carry(coeffs, x, state):  # pragma: no cover - compiled
         state[k, 0] = s1
         state[k, 1] = s2
     return y
+
+
+def warm() -> None:
+    """Compile :func:`sosfilt_carry` (``railmr compile``), so a first ``--chunk`` run does not."""
+    sosfilt_carry(np.zeros((1, 6)), np.zeros(2), np.zeros((1, 2)))
 
 
 def start_row(t_start: float, dt: float, n_rows: int) -> int:

@@ -28,6 +28,7 @@ from typing import Callable, TextIO
 
 from controllers.registry import MODES, modes_for
 from railmr_mj import numba_cache
+from railmr_mj.analysis import running_metrics
 from railmr_mj.model import damper_replay
 from railmr_mj.model.dampers import library as damper_library
 from railmr_mj.sim.engines import ENGINES
@@ -128,6 +129,7 @@ def compile_kernels(jobs: int | None = None, progress: Callable[[str], None] | N
         _compile_on_processes(runs, jobs, progress)
     damper_library.warm()  # the damper models' own entry points (tests, demonstration, fits)
     damper_replay.warm()  # the identification's replay of a record (railmr damper fit)
+    running_metrics.warm()  # the chunked runs' carried filters (railmr run --chunk)
     numba_cache.mark_warm()
     return time.perf_counter() - t0
 
