@@ -25,10 +25,13 @@ power into the car body, U_i·w_i the power into the bogie. The laws, as desired
 
 The realizable laws see what a vehicle measures: the accelerations of the car body's and the
 bogies' coordinates (m/s², rad/s²), integrated band-limited into velocities
-(:class:`controllers.velocity_estimate.BandLimitedIntegrator`), and turn f_d into MR voltages by
-the vertical laws' rule (:func:`controllers.velocity_kernel.voltages`: Vmax, or the voltage whose
-c1a + c1b·v gives |f_d|, where f_d·δ̇ < 0; else 0 V). They run in Python at the control rate,
-between the engine's steps (``railmr_mj/sim/engines/analytic_lateral.py``).
+(:func:`controllers.velocity_estimate.integrate`, the vertical laws' filter), and turn f_d into MR
+voltages by the vertical laws' rule (:func:`controllers.velocity_kernel.voltages`: Vmax, or the
+voltage whose c1a + c1b·v gives |f_d|, where f_d·δ̇ < 0; else 0 V).
+
+Each law object here holds a typed spec and state and has one step, the compiled
+:func:`controllers.lateral_kernel.lateral_step`; the engine runs that step at the control rate
+inside its compiled loop (``railmr_mj/sim/engines/analytic_lateral.py``), not in Python.
 """
 
 from __future__ import annotations
@@ -40,11 +43,28 @@ from typing import Mapping, NamedTuple
 import numpy as np
 import scipy.linalg
 
-from .velocity_estimate import BandLimitedIntegrator
-from .velocity_kernel import VoltageLaw, voltages
+from .lateral_kernel import (
+    CLIPPED,
+    GROUNDHOOK,
+    IDEAL,
+    MODAL,
+    SKYHOOK,
+    VELOCITY,
+    LateralSpec,
+    LateralState,
+    LateralVelocitySpec,
+    call_lateral,
+    lateral_spec,
+    lateral_state,
+    reset_state,
+)
+from .lateral_kernel import FIXED as FIXED_KIND
+from .velocity_estimate import integrator_spec
+from .velocity_kernel import VoltageLaw
 
-__all__ = ["LateralLawEntry", "LATERAL_LAWS", "FIXED", "LateralKinematics", "LateralVelocityLaw",
-           "LateralIdealLaw", "LateralClippedOptimal", "lqr_gain", "estimator", "CITATION_LQR"]
+__all__ = ["LateralLawEntry", "LATERAL_LAWS", "FIXED", "LateralKinematics", "LateralLaw",
+           "LateralVelocityLaw", "LateralIdealLaw", "LateralFixedLaw", "LateralClippedOptimal",
+           "lqr_gain", "estimator", "CITATION_LQR"]
 
 CITATION_SKY = ("Karnopp, Crosby & Harwood (1974), J. Eng. Ind. 96(2), 619–626, on the car body's "
                 "lateral motion as in Stribersky, Kienberger, Wagner & Müller (1998), Design and "
@@ -62,6 +82,7 @@ CITATION_LQR = ("railmr; LQR on the true state of the full linear model (Anderso
 
 # The fixed lateral commands: 0 V, Vmax.
 FIXED = {"passive-off": 0.0, "passive-on": 1.0}
+_FORCES = {"skyhook": SKYHOOK, "groundhook": GROUNDHOOK, "modal": MODAL}  # the velocity laws' f_d
 
 
 @dataclass(frozen=True)
@@ -156,7 +177,41 @@ class LateralKinematics(NamedTuple):
     yaw: int
 
 
-class LateralVelocityLaw:
+class LateralLaw:
+    """A lateral law as a Python object: its :class:`~controllers.lateral_kernel.LateralSpec`
+    ``spec`` and :class:`~controllers.lateral_kernel.LateralState` ``state``, stepped by the one
+    compiled step (:func:`controllers.lateral_kernel.lateral_step`, through ``call_lateral``).
+    The engine runs the same spec and state inside its compiled loop (:meth:`control_law`), so
+    the state after a run is the law's own."""
+
+    def __init__(self, spec: LateralSpec, m: int) -> None:
+        self.spec = spec
+        self.state = lateral_state(spec, m)
+
+    @property
+    def fd(self) -> np.ndarray:
+        """The desired forces (N, (m,)) of the last step."""
+        return self.state.fd
+
+    def reset(self) -> None:
+        reset_state(self.spec, self.state)
+
+    def control_law(self) -> tuple[LateralSpec, LateralState]:
+        """(spec, state) for the engine's compiled loop."""
+        return self.spec, self.state
+
+    def _step(self, y: np.ndarray, u: np.ndarray, f: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return call_lateral(self.spec, self.state, _f64(y), _f64(u), _f64(f), _f64(x))
+
+
+def _f64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
+
+
+_NONE = np.zeros(0)
+
+
+class LateralVelocityLaw(LateralLaw):
     """A realizable lateral law (module docstring): band-limited velocity estimate from the
     measured accelerations, desired forces, MR voltages.
 
@@ -176,51 +231,43 @@ class LateralVelocityLaw:
 
     def __init__(self, entry: LateralLawEntry, kin: LateralKinematics, gains, vmax: float,
                  c1a: float, c1b: float, dt: float) -> None:
-        if entry.kind not in ("skyhook", "groundhook", "modal"):
+        if entry.kind not in _FORCES:
             raise ValueError(f"{entry.name!r} is no velocity law")
         self.entry, self.kin, self.gains, self.dt = entry, kin, gains, float(dt)
-        self.integrator = BandLimitedIntegrator(gains.velocity_corner, self.dt, kin.car.shape[1])
-        self.voltage = VoltageLaw(bool(entry.continuous), float(gains.rate_floor), float(vmax),
-                                  float(c1a), float(c1b))
+        voltage = VoltageLaw(bool(entry.continuous), float(gains.rate_floor), float(vmax),
+                             float(c1a), float(c1b))
+        velocity = LateralVelocitySpec(
+            integrator_spec(gains.velocity_corner, self.dt), _FORCES[entry.kind], kin.car,
+            kin.bogie, kin.car + kin.bogie, kin.modal, int(kin.sway), int(kin.yaw),
+            float(gains.c_sky), float(gains.c_ground), float(gains.c_sway), float(gains.c_yaw),
+            voltage)
         m = kin.car.shape[0]
-        self.fd, self.v = np.zeros(m), np.zeros(m)
-
-    def reset(self) -> None:
-        self.integrator.reset()
-        self.fd[:] = 0.0
-        self.v[:] = 0.0
-
-    def desired(self, rates: np.ndarray) -> np.ndarray:
-        """f_d (N, (m,)) from the coordinate rates r (s,)."""
-        kind, g, kin = self.entry.kind, self.gains, self.kin
-        if kind == "skyhook":
-            return -g.c_sky * (kin.car @ rates)
-        if kind == "groundhook":
-            return -g.c_ground * (kin.bogie @ rates)
-        return kin.modal @ np.array([-g.c_sway * rates[kin.sway], -g.c_yaw * rates[kin.yaw]])
+        super().__init__(lateral_spec(VELOCITY, m, velocity=velocity), m)
 
     def step(self, accelerations: np.ndarray) -> np.ndarray:
         """Voltages (V, (m,)) from the measured accelerations (s,) of one control step."""
-        r = self.integrator.step(accelerations)
-        self.fd[:] = self.desired(r)
-        rate = (self.kin.car + self.kin.bogie) @ r
-        voltages(self.voltage, self.fd, np.ascontiguousarray(rate), self.v)
-        return self.v.copy()
+        return self._step(accelerations, _NONE, _NONE, _NONE)
 
 
-class LateralIdealLaw:
+class LateralIdealLaw(LateralLaw):
     """A bound: f_d = −K·x on the true state x (N, (m,)); the device is ideal."""
 
     def __init__(self, gain: np.ndarray) -> None:
-        self.gain = np.ascontiguousarray(gain, dtype=float)
-        self.fd = np.zeros(self.gain.shape[0])
-
-    def reset(self) -> None:
-        self.fd[:] = 0.0
+        gain = np.ascontiguousarray(gain, dtype=float)
+        super().__init__(lateral_spec(IDEAL, gain.shape[0], gain=gain), gain.shape[0])
 
     def step(self, state: np.ndarray) -> np.ndarray:
-        self.fd[:] = -(self.gain @ state)
-        return self.fd.copy()
+        return self._step(_NONE, _NONE, _NONE, state)
+
+
+class LateralFixedLaw(LateralLaw):
+    """A fixed command ``voltage`` (V) on ``m`` devices (``lateral-passive-off``/``-on``)."""
+
+    def __init__(self, voltage: float, m: int) -> None:
+        super().__init__(lateral_spec(FIXED_KIND, m, fixed=voltage), m)
+
+    def step(self) -> np.ndarray:
+        return self._step(_NONE, _NONE, _NONE, _NONE)
 
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Cz: np.ndarray, Dz: np.ndarray, r: float) -> np.ndarray:
@@ -241,7 +288,7 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Cz: np.ndarray, Dz: np.ndarray, r: fl
     return np.linalg.solve(rr, B.T @ p + n.T)
 
 
-class LateralClippedOptimal:
+class LateralClippedOptimal(LateralLaw):
     """Clipped-optimal law on a Kalman estimate (module docstring).
 
     Parameters
@@ -255,23 +302,15 @@ class LateralClippedOptimal:
     """
 
     def __init__(self, gain: np.ndarray, est: tuple[np.ndarray, np.ndarray], vmax: float) -> None:
-        self.gain = np.ascontiguousarray(gain, dtype=float)
-        self.phi, self.gamma = (np.ascontiguousarray(a) for a in est)
-        self.vmax = float(vmax)
-        self.x = np.zeros(self.phi.shape[0])
-        self.fd = np.zeros(self.gain.shape[0])
-
-    def reset(self) -> None:
-        self.x[:] = 0.0
-        self.fd[:] = 0.0
+        gain = np.ascontiguousarray(gain, dtype=float)
+        phi, gamma = (np.ascontiguousarray(a) for a in est)
+        super().__init__(lateral_spec(CLIPPED, gain.shape[0], gain=gain, phi=phi, gamma=gamma,
+                                      vmax=vmax), gain.shape[0])
 
     def step(self, accelerations: np.ndarray, inputs: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """Voltages (V, (m,)) from the measured accelerations (s,), the plant's inputs u (N, the
         vertical and lateral forces, all measured) and the lateral device forces f (N, (m,))."""
-        self.fd[:] = -(self.gain @ self.x)
-        v = np.where((self.fd - forces) * forces > 0.0, self.vmax, 0.0)
-        self.x = self.phi @ self.x + self.gamma @ np.concatenate([inputs, accelerations])
-        return v
+        return self._step(accelerations, inputs, forces, _NONE)
 
 
 def _dare(a: np.ndarray, g: np.ndarray, h: np.ndarray, max_iter: int = 100) -> np.ndarray:

@@ -20,18 +20,22 @@ fixed voltage in about 0.1 s of CPU, with a lateral law in about 0.3 s (the laws
 from __future__ import annotations
 
 import dataclasses
-import math
-from typing import NamedTuple
+import functools
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numba import njit
 
+from controllers.lateral_kernel import FIXED as FIXED_KIND
+from controllers.lateral_kernel import lateral_step, measures
 from controllers.lateral_laws import (
     FIXED,
     LATERAL_LAWS,
     LateralClippedOptimal,
+    LateralFixedLaw,
     LateralIdealLaw,
     LateralKinematics,
+    LateralLaw,
     LateralLawEntry,
     LateralVelocityLaw,
     estimator,
@@ -43,6 +47,7 @@ from railmr_mj.model.vehicle import Vehicle
 from railmr_mj.model.vehicle_full import FullVehicleParams, LateralParams, lateral_device_lines
 from railmr_mj.model.vehicle_kinematics import dof_index, line_rows
 from railmr_mj.model.vehicle_paper import CAR_BODY, TRUCK_BODY
+from railmr_mj.sim.control_step import as_named, classes, plain
 from railmr_mj.sim.devices import (
     KERNEL_NONE,
     KERNEL_PYTHON,
@@ -55,7 +60,7 @@ from railmr_mj.sim.devices import (
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Scenario, SimulationDiverged
 
 __all__ = ["LATERAL_CONTROL_DT", "LateralSetup", "LateralPlant", "LateralTrace", "lateral_setup",
-           "lateral_plant", "run_devices", "lateral_segment"]
+           "lateral_plant", "run_devices", "lateral_segment", "law_segment"]
 
 LATERAL_CONTROL_DT = 1e-3  # s, the lateral laws' control step (as the vertical laws')
 GROUP = 4  # devices per compiled kernel call (the kernels' width)
@@ -176,13 +181,13 @@ class LateralTrace(NamedTuple):
 
 
 def _law(setup: LateralSetup, lp: LateralPlant, ss: StateSpace, lateral_rows: np.ndarray,
-         vmax: float):
-    """The lateral law object (None for a fixed voltage)."""
+         vmax: float) -> LateralLaw:
+    """The lateral law object (a fixed voltage is one too)."""
     e = setup.entry
+    m = len(lp.names)
     if e.kind == "fixed":
-        return None
+        return LateralFixedLaw(vmax * FIXED[e.fixed], m)
     if e.kind in ("ideal", "lqg"):
-        m = len(lp.names)
         b_dev = lp.B[:, -m:]
         cz = lateral_rows @ ss.Co
         dz = lateral_rows @ lp.D[:, -m:]
@@ -254,6 +259,58 @@ def lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S, vkind, vst, vpk, 
     return -1
 
 
+@njit(cache=True)
+def law_segment(k0, k1, spec, st, every, meas, u_all, y, command, X, U, Uf, W, big, z, limits,
+                J, S, vkind, vst, vpk, vcmd, vnsub, vf_rest, lkind, lst, lpk, lnsub, lf_rest, clip,
+                force, volt, delta, rate, dt):  # pragma: no cover
+    """Steps k0 → k1 of :func:`run_devices` in place with the lateral law ``spec`` (state ``st``,
+    ``controllers/lateral_kernel.py``) stepped at every step k with k % ``every`` = 0; return the
+    first bad step index (its state in X), or −1.
+
+    At a control step: the plant's inputs u = [U_k; f_k] into ``u_all``, the measured
+    accelerations y = Cm·x + Dm·u + Hm·w_k into ``y`` when the law reads them (``meas`` = (Cm,
+    Dm, Hm)), :func:`~controllers.lateral_kernel.lateral_step` on them, the true state x_k and
+    the devices' forces f_k. Its command ``st.cmd`` is recorded in ``command`` for each step
+    and held by :func:`lateral_segment` (the rest of the arguments) up to the next."""
+    nv = U.shape[1]
+    cm, dm, hm = meas
+    k = k0
+    while k < k1:
+        if k % every == 0 and spec.kind != FIXED_KIND:
+            u_all[:nv] = U[k]
+            u_all[nv:] = force[k]
+            if measures(spec):
+                y[:] = cm @ X[k] + dm @ u_all + hm @ W[k]
+            lateral_step(spec, st, y, u_all, force[k], X[k])
+        b = min((k // every + 1) * every, k1)
+        for j in range(k, b):
+            command[j] = st.cmd
+        bad = lateral_segment(k, b, X, U, Uf, W, big, z, limits, J, S, vkind, vst, vpk, vcmd,
+                              vnsub, vf_rest, lkind, lst, lpk, lnsub, lf_rest, st.cmd, clip,
+                              force, volt, delta, rate, dt)
+        if bad >= 0:
+            return bad
+        k = b
+    return -1
+
+
+@functools.cache
+def _law_segment_entry(shape) -> Callable:
+    """:func:`law_segment` with the law's (spec, state) as the plain tree of the classes
+    ``shape`` (``control_step.plain``: numba types a plain tuple in C, a NamedTuple argument
+    slowly, and a run with a vertical law calls this every control step). One shape for every
+    lateral law (``controllers/lateral_kernel.py``), so one compilation, cached."""
+    @njit(cache=True)
+    def entry(law, k0, k1, every, meas, u_all, y, command, X, U, Uf, W, big, z, limits, J, S,
+              vkind, vst, vpk, vcmd, vnsub, vf_rest, lkind, lst, lpk, lnsub, lf_rest, clip, force,
+              volt, delta, rate, dt):  # pragma: no cover - compiled
+        spec, st = as_named(law, shape)
+        return law_segment(k0, k1, spec, st, every, meas, u_all, y, command, X, U, Uf, W, big, z,
+                           limits, J, S, vkind, vst, vpk, vcmd, vnsub, vf_rest, lkind, lst, lpk,
+                           lnsub, lf_rest, clip, force, volt, delta, rate, dt)
+    return entry
+
+
 def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSpace, disc: tuple,
                 lateral_rows: np.ndarray, vertical: tuple, t: np.ndarray, X: np.ndarray,
                 U: np.ndarray, Uf: np.ndarray, W: np.ndarray) -> LateralTrace:
@@ -279,25 +336,23 @@ def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSp
                           for _ in range(groups)]
     vmax = float(setup.damper.damper_controller.vmax)
     law = _law(setup, lp, ss, lateral_rows, vmax)
-    fixed = vmax * FIXED[setup.entry.fixed] if setup.entry.kind == "fixed" else 0.0
+    law.reset()
+    spec, st = law.control_law()
     every = max(1, int(round(LATERAL_CONTROL_DT / dt)))
     J = lp.J
     big = np.ascontiguousarray(np.hstack([Phi, Gu, Gw0, Gw1]))
-    mcoef = lp.measured @ ss.Co, lp.measured @ lp.D, lp.measured @ ss.H
+    meas = lp.measured @ ss.Co, lp.measured @ lp.D, lp.measured @ ss.H
     force = np.zeros((T + 1, m))
     volt = np.zeros((T + 1, m))
     command = np.zeros((T + 1, m))
-    cmd = np.full(m, fixed)
     delta = np.empty((T + 1, m))
     rate = np.empty((T + 1, m))
     delta[0], rate[0] = J @ X[0, :n], J @ X[0, n:2 * n]
     for g, dev in enumerate(devs):
         sl = slice(GROUP * g, GROUP * (g + 1))
         dev.start(delta[0, sl], rate[0, sl])
-        kernel_force(dev.kernel, dev.state, dev.params, delta[0, sl], rate[0, sl], cmd[sl],
+        kernel_force(dev.kernel, dev.state, dev.params, delta[0, sl], rate[0, sl], st.cmd[sl],
                      dev.f_rest, force[0, sl], volt[0, sl])
-    if law is not None:
-        law.reset()
     python_vertical = vdev.kernel == KERNEL_PYTHON
     compiled_vertical = vdev.kernel not in (KERNEL_NONE, KERNEL_PYTHON)
     limits = np.r_[np.full(n, POSITION_LIMIT), np.full(X.shape[1] - n, RATE_LIMIT)]
@@ -312,33 +367,27 @@ def run_devices(sc: Scenario, setup: LateralSetup, lp: LateralPlant, ss: StateSp
     # spencer-mr takes its voltages clipped to 0…Vmax (Device.saturate), the ideal devices as given
     clip = float(devs[0].vmax) if setup.device == "spencer-mr" and devs[0].command == "voltage" else -1.0
     vkind = vdev.kernel if compiled_vertical else KERNEL_NONE
-    # The Python work (the vertical and the lateral law) happens at control steps only; between
-    # them the steps run compiled (lateral_segment), one at a time for a Python vertical device.
-    period = 1 if python_vertical else (port.every if law is None else math.gcd(port.every, every))
+    u_all, y = np.empty(U.shape[1] + m), np.empty(lp.measured.shape[0])
+    segment_of_law = functools.partial(_law_segment_entry(classes((spec, st))), plain((spec, st)))
+    # The lateral law runs inside the compiled segments; Python runs only the vertical law at
+    # its control steps (none: the whole run is one call) and a Python vertical device (a call
+    # per step).
+    period = 1 if python_vertical else (port.every if port.controller is not None else max(T, 1))
     for k0 in range(0, T, period):
         k1 = min(k0 + period, T)
         x = X[k0]
         if port.due(k0):
             xc = out.Sx @ x
             port.update(k0, float(t[k0]), out.Co @ x + out.D @ U[k0] + out.H @ W[k0], U[k0], xc)
-        if law is not None and k0 % every == 0:
-            if isinstance(law, LateralIdealLaw):
-                cmd = law.step(x)
-            else:
-                u_all = np.concatenate([U[k0], force[k0]])
-                acc = mcoef[0] @ x + mcoef[1] @ u_all + mcoef[2] @ W[k0]
-                cmd = (law.step(acc, u_all, force[k0]) if isinstance(law, LateralClippedOptimal)
-                       else law.step(acc))
-        command[k0:k1] = cmd
-        bad = lateral_segment(k0, k1, X, U, Uf, W, big, z, limits, J, S, vkind, vdev.state,
-                              vdev.params, port.command, vdev.nsub, vdev.f_rest, lkind, lst, lpk,
-                              lnsub, lf_rest, np.ascontiguousarray(cmd, dtype=float), clip, force,
-                              volt, delta, rate, dt)
+        bad = segment_of_law(k0, k1, every, meas, u_all, y, command, X, U, Uf, W, big, z, limits,
+                             J, S, vkind, vdev.state, vdev.params, port.command, vdev.nsub,
+                             vdev.f_rest, lkind, lst, lpk, lnsub, lf_rest, clip, force, volt, delta,
+                             rate, dt)
         if bad >= 0:
             raise SimulationDiverged(float(t[bad]), X[bad].copy(), "check the track level and parameters")
         if python_vertical:
             xn = X[k1]
             U[k1] = vdev.advance(S @ x[:n], S @ x[n:2 * n], S @ xn[:n], S @ xn[n:2 * n],
                                  port.command, dt)
-    command[T] = cmd
+    command[T] = st.cmd
     return LateralTrace(lp.names, force, rate, delta, command, setup.entry.name, setup.device)
