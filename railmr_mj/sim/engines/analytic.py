@@ -463,7 +463,6 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     w1, w1d = wheelset_inputs(sc.profile, t, p.vehicle)
     y_rail = lateral_wheelset_inputs(sc.lateral_profile, t, p.vehicle).stacked()[0]
     W = np.ascontiguousarray(np.hstack([w1, w1d, y_rail]))
-    disc = discretize_foh(ss.A, ss.B, ss.G, dt)
 
     X = np.zeros((T + 1, ss.A.shape[0]))
     # Static equilibrium under the initial rails (a yaw damper carries no static force).
@@ -493,6 +492,7 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
                                 t, X, U, Uf, W)
             inputs = (np.hstack([U, trace.force]), lp.D)
         else:
+            disc = discretize_foh(ss.A, ss.B, ss.G, dt)  # (lateral devices: their own, above)
             ctl = port.compiled_loop()
             if ctl is None:
                 _loop(sc, out, S, t, X, U, Uf, W, disc, dev, port, progress)

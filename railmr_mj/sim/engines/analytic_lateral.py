@@ -10,11 +10,12 @@ step advances the plant, then the vertical device and each group of four lateral
 their compiled kernels (``devices.kernel_advance``, ``kernel_force``), so a force takes effect
 from the next step, as everywhere. The vertical law runs through the run's
 :class:`~railmr_mj.sim.control_port.ControlPort` as on the vertical model; the lateral law
-(``controllers/lateral_laws.py``) every ``LATERAL_CONTROL_DT`` in Python. :func:`run_devices`
-calls the laws from Python at their control steps and runs the steps between them compiled
-(:func:`lateral_segment`), as the vertical engine's loop does: a 10 s run at dt = 5e-4 s with a
-fixed voltage in about 0.1 s of CPU, with a lateral law in about 0.3 s (the laws' Python, every
-1 ms, is half of it; docs/performance.md, "Full vehicle").
+(``controllers/lateral_laws.py``, its one compiled step in ``controllers/lateral_kernel.py``)
+every ``LATERAL_CONTROL_DT`` inside the compiled loop (:func:`law_segment`, which runs the steps
+between its control steps in :func:`lateral_segment`). Without a vertical law a run is one
+compiled call; with one, a call per vertical control step (the port is Python). A 10 s run at
+dt = 5e-4 s, with a fixed voltage or a lateral law, costs about 0.1 s of stepping
+(docs/performance.md, "Full vehicle").
 """
 
 from __future__ import annotations
