@@ -2,7 +2,10 @@
 time, and the MuJoCo engine against a bare ``mj_step`` of the same compiled model.
 
 Process CPU time (``time.process_time``; the machine is shared), each configuration warmed by a
-0.1 s run first, all figures of one invocation. Printed, nothing asserted. For MuJoCo, per
+0.1 s run first, all figures of one invocation. Printed, nothing asserted. For the analytic
+engine, each mode of ``ANALYTIC_MODES`` (every lateral law: issue 23's ≥ 50× applies to runs
+with a lateral law too): the CPU time of the whole 10 s run (its design and setup included) and
+its real-time factor. For MuJoCo, per
 step of the run's 20 000:
 
 - bare: ``mujoco.mj_step`` of the model ``full_run.prepare`` compiles, from rest, no callbacks;
@@ -33,8 +36,10 @@ from railmr_mj.sim.mujoco import full_run, lateral_full, wheel_rail  # noqa: E40
 from railmr_mj.sim.runspec import RunSpec  # noqa: E402
 from railmr_mj.sim.simulate import simulate  # noqa: E402
 
+# The lateral laws run compiled inside the loop (controllers/lateral_kernel.py): each is here.
 ANALYTIC_MODES = ("passive", "passive-on", "skyhook", "lateral-passive-on", "lateral-skyhook",
-                  "lateral-clipped-optimal")
+                  "lateral-skyhook-continuous", "lateral-groundhook", "lateral-modal-skyhook",
+                  "lateral-clipped-optimal", "lateral-ideal-active", "lateral-ideal-semiactive")
 
 
 class PythonTrack:
