@@ -64,7 +64,7 @@ from .velocity_kernel import VoltageLaw
 
 __all__ = ["LateralLawEntry", "LATERAL_LAWS", "FIXED", "LateralKinematics", "LateralLaw",
            "LateralVelocityLaw", "LateralIdealLaw", "LateralFixedLaw", "LateralClippedOptimal",
-           "lqr_gain", "estimator", "CITATION_LQR"]
+           "warm", "lqr_gain", "estimator", "CITATION_LQR"]
 
 CITATION_SKY = ("Karnopp, Crosby & Harwood (1974), J. Eng. Ind. 96(2), 619–626, on the car body's "
                 "lateral motion as in Stribersky, Kienberger, Wagner & Müller (1998), Design and "
@@ -268,6 +268,13 @@ class LateralFixedLaw(LateralLaw):
 
     def step(self) -> np.ndarray:
         return self._step(_NONE, _NONE, _NONE, _NONE)
+
+
+def warm() -> None:
+    """Compile a law object's Python step (``call_lateral``) into numba's cache, for ``railmr
+    compile``: every law has the one spec type, so one step compiles it for all (the engine's
+    loop is compiled by a full run)."""
+    LateralIdealLaw(np.zeros((1, 1))).step(np.zeros(1))
 
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Cz: np.ndarray, Dz: np.ndarray, r: float) -> np.ndarray:

@@ -31,7 +31,8 @@ from controllers.lateral_laws import (
     LateralKinematics,
     LateralVelocityLaw,
 )
-from controllers.velocity_kernel import VoltageLaw
+from controllers.velocity_estimate import BandLimitedIntegrator
+from controllers.velocity_kernel import VoltageLaw, voltages
 from railmr_mj import simulate
 from railmr_mj.model.vehicle_full import load_full_params
 from railmr_mj.sim.control_step import classes, plain
@@ -168,3 +169,47 @@ def test_every_lateral_law_is_one_numba_type_so_the_loop_compiles_once():
     assert laws[5].state.cmd.tolist() == [2.25] * m  # the fixed law holds its voltage from rest
     assert laws[3].spec.velocity.modal.flags.c_contiguous
     assert isinstance(laws[0].spec.velocity.voltage, VoltageLaw)
+
+
+def test_a_law_objects_step_is_the_python_laws_arithmetic_bit_for_bit():
+    """A law object's ``step`` (the one compiled step, from Python) against main's Python laws
+    written out: the band-limited velocities, f_d, the voltages; Dyke's rule and the Kalman
+    predictor; the LQR on the true state."""
+    rng = np.random.default_rng(2)
+    m, s, n, vmax, c1a, c1b = 4, 9, 12, 2.25, 4e3, 3e4
+    kin = LateralKinematics(rng.standard_normal((m, s)), rng.standard_normal((m, s)),
+                            rng.standard_normal((m, 2)), 3, 4)
+    g = load_full_params().lateral.devices
+    for name in ("lateral-skyhook", "lateral-skyhook-continuous", "lateral-groundhook",
+                 "lateral-modal-skyhook"):
+        e = LATERAL_LAWS[name]
+        law = LateralVelocityLaw(e, kin, g, vmax, c1a, c1b, 1e-3)
+        integ = BandLimitedIntegrator(g.velocity_corner, 1e-3, s)
+        rule = VoltageLaw(e.continuous, g.rate_floor, vmax, c1a, c1b)
+        switched = 0
+        for _ in range(20):
+            a = rng.standard_normal(s)
+            got = law.step(a)
+            r = integ.step(a)
+            fd = {"skyhook": lambda: -g.c_sky * (kin.car @ r),
+                  "groundhook": lambda: -g.c_ground * (kin.bogie @ r),
+                  "modal": lambda: kin.modal @ np.array([-g.c_sway * r[3], -g.c_yaw * r[4]])}[e.kind]()
+            v = np.zeros(m)
+            voltages(rule, fd, np.ascontiguousarray((kin.car + kin.bogie) @ r), v)
+            assert np.array_equal(got, v) and np.array_equal(law.fd, fd), name
+            switched += int(np.count_nonzero(v))
+        assert switched > 0, name  # the rule did switch
+    gain = rng.standard_normal((m, n))
+    phi, gamma = 0.1 * rng.standard_normal((n, n)), rng.standard_normal((n, 4 + m + s))
+    law, x = LateralClippedOptimal(gain, (phi, gamma), vmax), np.zeros(n)
+    for _ in range(20):
+        a, u, f = rng.standard_normal(s), rng.standard_normal(4 + m), rng.standard_normal(m)
+        got = law.step(a, u, f)
+        fd = -(gain @ x)
+        assert np.array_equal(got, np.where((fd - f) * f > 0.0, vmax, 0.0))
+        x = phi @ x + gamma @ np.concatenate([u, a])
+        assert np.array_equal(law.state.xhat, x)
+    law.reset()
+    assert not law.state.xhat.any() and not law.fd.any()
+    state = rng.standard_normal(n)
+    assert np.array_equal(LateralIdealLaw(gain).step(state), -(gain @ state))

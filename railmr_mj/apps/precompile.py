@@ -26,6 +26,7 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable, TextIO
 
+from controllers import lateral_laws
 from controllers.registry import MODES, modes_for
 from railmr_mj import numba_cache
 from railmr_mj.model import damper_replay
@@ -128,6 +129,7 @@ def compile_kernels(jobs: int | None = None, progress: Callable[[str], None] | N
         _compile_on_processes(runs, jobs, progress)
     damper_library.warm()  # the damper models' own entry points (tests, demonstration, fits)
     damper_replay.warm()  # the identification's replay of a record (railmr damper fit)
+    lateral_laws.warm()  # a lateral law object's own step (the engine's is in the full run)
     numba_cache.mark_warm()
     return time.perf_counter() - t0
 
