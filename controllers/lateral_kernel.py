@@ -19,7 +19,7 @@ devices'), the lateral devices' forces f (m,) (N) and the engine's true state x 
   :func:`controllers.velocity_kernel.voltages` at the devices' rates (car + bogie)·r;
 * ``IDEAL``: f_d = −K·x, the command the force itself (N);
 * ``CLIPPED``: f_d = −K·x̂, Vmax where (f_d − f)·f > 0 else 0 V, then x̂ ← Φe·x̂ + Γe·[u; y];
-* ``FIXED``: nothing (the command stays the voltage the state was reset to).
+* ``FIXED_VOLTAGE``: nothing (the command stays the voltage the state was reset to).
 
 Each is the arithmetic, in its order, of the Python laws it replaced (numpy's products, their
 operands in the same memory order), so the numbers are the same bit for bit
@@ -36,11 +36,11 @@ from numba import njit
 from controllers.velocity_estimate import IntegratorSpec, integrate
 from controllers.velocity_kernel import VoltageLaw, voltages
 
-__all__ = ["VELOCITY", "IDEAL", "CLIPPED", "FIXED", "SKYHOOK", "GROUNDHOOK", "MODAL",
+__all__ = ["VELOCITY", "IDEAL", "CLIPPED", "FIXED_VOLTAGE", "SKYHOOK", "GROUNDHOOK", "MODAL",
            "LateralVelocitySpec", "LateralSpec", "LateralState", "lateral_spec", "lateral_state",
            "reset_state", "measures", "lateral_step", "call_lateral"]
 
-VELOCITY, IDEAL, CLIPPED, FIXED = 0, 1, 2, 3  # LateralSpec.kind
+VELOCITY, IDEAL, CLIPPED, FIXED_VOLTAGE = 0, 1, 2, 3  # LateralSpec.kind
 SKYHOOK, GROUNDHOOK, MODAL = 0, 1, 2  # LateralVelocitySpec.force
 
 
@@ -70,7 +70,8 @@ class LateralVelocitySpec(NamedTuple):
 class LateralSpec(NamedTuple):
     """A lateral law (module docstring): ``kind``; ``velocity`` (VELOCITY); ``gain`` K (m × N) of
     the LQR (IDEAL, CLIPPED); ``phi`` Φe (N × N) and ``gamma`` Γe (N × (4 + m + s)) of the Kalman
-    predictor (CLIPPED); ``vmax`` (V) of the clipped rule; ``fixed`` the command (V) of FIXED."""
+    predictor (CLIPPED); ``vmax`` (V) of the clipped rule; ``fixed`` the command (V) of
+    FIXED_VOLTAGE."""
 
     kind: int
     velocity: LateralVelocitySpec
@@ -131,12 +132,12 @@ def lateral_state(spec: LateralSpec, m: int) -> LateralState:
 
 
 def reset_state(spec: LateralSpec, st: LateralState) -> None:
-    """The law at rest before a run: filter and estimate zero, fd 0 N, the command 0 (FIXED: its
-    voltage)."""
+    """The law at rest before a run: filter and estimate zero, fd 0 N, the command 0 (FIXED_VOLTAGE:
+    its voltage)."""
     st.integrator[:] = 0.0
     st.xhat[:] = 0.0
     st.fd[:] = 0.0
-    st.cmd[:] = spec.fixed if spec.kind == FIXED else 0.0
+    st.cmd[:] = spec.fixed if spec.kind == FIXED_VOLTAGE else 0.0
 
 
 @njit(cache=True)

@@ -45,6 +45,7 @@ import scipy.linalg
 
 from .lateral_kernel import (
     CLIPPED,
+    FIXED_VOLTAGE,
     GROUNDHOOK,
     IDEAL,
     MODAL,
@@ -58,7 +59,6 @@ from .lateral_kernel import (
     lateral_state,
     reset_state,
 )
-from .lateral_kernel import FIXED as FIXED_KIND
 from .velocity_estimate import integrator_spec
 from .velocity_kernel import VoltageLaw
 
@@ -264,7 +264,7 @@ class LateralFixedLaw(LateralLaw):
     """A fixed command ``voltage`` (V) on ``m`` devices (``lateral-passive-off``/``-on``)."""
 
     def __init__(self, voltage: float, m: int) -> None:
-        super().__init__(lateral_spec(FIXED_KIND, m, fixed=voltage), m)
+        super().__init__(lateral_spec(FIXED_VOLTAGE, m, fixed=voltage), m)
 
     def step(self) -> np.ndarray:
         return self._step(_NONE, _NONE, _NONE, _NONE)

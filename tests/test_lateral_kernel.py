@@ -22,7 +22,7 @@ import numba
 import numpy as np
 import pytest
 
-from controllers.lateral_kernel import CLIPPED, FIXED, IDEAL, VELOCITY
+from controllers.lateral_kernel import CLIPPED, FIXED_VOLTAGE, IDEAL, VELOCITY
 from controllers.lateral_laws import (
     LATERAL_LAWS,
     LateralClippedOptimal,
@@ -162,7 +162,7 @@ def test_every_lateral_law_is_one_numba_type_so_the_loop_compiles_once():
     laws += [LateralIdealLaw(gain), LateralFixedLaw(2.25, m),
              LateralClippedOptimal(gain, (rng.standard_normal((n, n)),
                                           rng.standard_normal((n, 4 + m + s))), 2.25)]
-    assert [law.spec.kind for law in laws] == [VELOCITY] * 4 + [IDEAL, FIXED, CLIPPED]
+    assert [law.spec.kind for law in laws] == [VELOCITY] * 4 + [IDEAL, FIXED_VOLTAGE, CLIPPED]
     trees = [plain(law.control_law()) for law in laws]
     assert len({numba.typeof(t) for t in trees}) == 1
     assert len({classes(law.control_law()) for law in laws}) == 1

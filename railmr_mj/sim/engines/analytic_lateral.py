@@ -27,8 +27,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 from numba import njit
 
-from controllers.lateral_kernel import FIXED as FIXED_KIND
-from controllers.lateral_kernel import lateral_step, measures
+from controllers.lateral_kernel import FIXED_VOLTAGE, lateral_step, measures
 from controllers.lateral_laws import (
     FIXED,
     LATERAL_LAWS,
@@ -277,7 +276,7 @@ def law_segment(k0, k1, spec, st, every, meas, u_all, y, command, X, U, Uf, W, b
     cm, dm, hm = meas
     k = k0
     while k < k1:
-        if k % every == 0 and spec.kind != FIXED_KIND:
+        if k % every == 0 and spec.kind != FIXED_VOLTAGE:
             u_all[:nv] = U[k]
             u_all[nv:] = force[k]
             if measures(spec):
