@@ -26,6 +26,7 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable, TextIO
 
+from controllers import lateral_laws
 from controllers.registry import MODES, modes_for
 from railmr_mj import numba_cache
 from railmr_mj.analysis import running_metrics
@@ -130,6 +131,7 @@ def compile_kernels(jobs: int | None = None, progress: Callable[[str], None] | N
     damper_library.warm()  # the damper models' own entry points (tests, demonstration, fits)
     damper_replay.warm()  # the identification's replay of a record (railmr damper fit)
     running_metrics.warm()  # the chunked runs' carried filters (railmr run --chunk)
+    lateral_laws.warm()  # a lateral law object's own step (the engine's is in the full run)
     numba_cache.mark_warm()
     return time.perf_counter() - t0
 
