@@ -10,7 +10,7 @@ across pieces:
   the sums of a piece are numpy's pairwise ones, added piece by piece.
 * The weighting filters (Wb, Wk, B_z): their second-order sections' two states each, carried
   from one piece to the next, so the weighted signal is the whole-run filter's bit for bit
-  (:func:`sosfilt_carry`, the arithmetic of ``weighting._sosfilt``).
+  (:func:`~railmr_mj.analysis.weighting.sosfilt_carry`, the filter of ``weighting.apply``).
 * MTVV and C_Cz: the last (window − 1) squared samples, so that every window ending in a piece
   is summed once; N_MV: the squares of the unfinished 5 s block and the RMS of each block.
 * Maxima (crest factor) and the infeasible-share counts: exact.
@@ -25,10 +25,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 import railmr_mj.analysis.comfort as comfort
 import railmr_mj.analysis.weighting as weighting
+from railmr_mj.analysis.weighting import sosfilt_carry
 from railmr_mj.metric_registry import METRICS, MetricValues, load_builtins
 from railmr_mj.vocabulary import PASSENGER_POINTS, TABLE3_KEYS
 
@@ -38,27 +38,6 @@ __all__ = ["sosfilt_carry", "warm", "RunningComfort", "RunningMetrics", "metric_
 
 class UnsupportedMetric(ValueError):
     """A registered metric that applies to the run but has no incremental form here."""
-
-
-@njit(cache=True)
-def sosfilt_carry(coeffs, x, state):  # pragma: no cover - compiled
-    """``x`` through the second-order sections ``coeffs`` (n, 6) from the sections' ``state``
-    (n, 2), updated in place: over consecutive pieces, the whole signal's
-    ``weighting._sosfilt`` (the same operations in the same order; zeros: at rest)."""
-    y = x.copy()
-    for k in range(coeffs.shape[0]):
-        b0, b1, b2, _a0, a1, a2 = coeffs[k]
-        s1 = state[k, 0]
-        s2 = state[k, 1]
-        for i in range(y.size):
-            xi = y[i]
-            yi = b0 * xi + s1
-            s1 = b1 * xi - a1 * yi + s2
-            s2 = b2 * xi - a2 * yi
-            y[i] = yi
-        state[k, 0] = s1
-        state[k, 1] = s2
-    return y
 
 
 def warm() -> None:

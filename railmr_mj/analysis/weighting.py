@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["Weighting", "WEIGHTINGS", "SPERLING", "SPERLING_Y", "analog_sections", "magnitude",
-           "response", "sos", "apply", "WeightingError"]
+           "response", "sos", "apply", "sosfilt_carry", "WeightingError"]
 
 Section = tuple[np.ndarray, np.ndarray]  # (numerator, denominator) in descending powers of s
 
@@ -191,18 +191,23 @@ def _designed_sos(name: str, dt: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _sosfilt(coeffs, x):  # pragma: no cover - compiled
+def sosfilt_carry(coeffs, x, state):  # pragma: no cover - compiled
+    """``x`` through the second-order sections ``coeffs`` (n, 6), transposed direct form II,
+    from the sections' ``state`` (n, 2), updated in place: over consecutive pieces of a signal,
+    the whole signal's output (zeros: at rest; the chunked runs carry it, ``running_metrics``)."""
     y = x.copy()
     for k in range(coeffs.shape[0]):
         b0, b1, b2, _a0, a1, a2 = coeffs[k]
-        s1 = 0.0
-        s2 = 0.0
+        s1 = state[k, 0]
+        s2 = state[k, 1]
         for i in range(y.size):
             xi = y[i]
             yi = b0 * xi + s1
             s1 = b1 * xi - a1 * yi + s2
             s2 = b2 * xi - a2 * yi
             y[i] = yi
+        state[k, 0] = s1
+        state[k, 1] = s2
     return y
 
 
@@ -218,4 +223,5 @@ def apply(name: str, accel: np.ndarray, dt: float) -> np.ndarray:
         bad = int(np.argmax(~np.isfinite(x)))
         raise WeightingError(f"acceleration is not finite at sample {bad} (t = {bad * dt:.6g} s): "
                              "no comfort index of a NaN or infinite signal")
-    return _sosfilt(sos(name, dt), x)
+    coeffs = sos(name, dt)
+    return sosfilt_carry(coeffs, x, np.zeros((coeffs.shape[0], 2)))  # from rest
