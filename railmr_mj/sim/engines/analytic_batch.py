@@ -46,9 +46,15 @@ from railmr_mj.sim.engines.analytic import (
     outputs,
     segment,
 )
+from railmr_mj.sim.engines.analytic_vectorized import blocks, step_together
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
-__all__ = ["run_batch", "batchable", "batch_refusal", "batch_mismatch", "BatchError"]
+__all__ = ["run_batch", "batchable", "batch_refusal", "batch_mismatch", "BatchError", "PATHS"]
+
+# How the fixed-voltage runs are stepped: "prange", one run per thread through the single run's
+# own loop (bit for bit, the default); "vectorized", blocks of runs as arrays
+# (``analytic_vectorized``: within 1e-12 relative of the single runs, not bit for bit).
+PATHS = ("prange", "vectorized")
 
 
 class BatchError(ValueError):
@@ -143,17 +149,21 @@ def _run_threads(calls, threads: int) -> list:
         return list(pool.map(lambda c: c(), calls))
 
 
-def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Result | None]:
+def run_batch(scenarios: Sequence[Scenario], failed: str = "raise",
+              path: str = "prange") -> list[Result | None]:
     """Simulate scenarios of one vehicle together (module docstring); Results in input order.
 
     Fixed-voltage and controlled runs may be mixed. Wall times are the batch's share per run
     (total / number of runs). A run that diverges or meets a non-finite input raises
     (``failed="raise"``, SimulationDiverged or ValueError) or, with ``failed="none"``, has None
     in place of its Result while the others finish (a sweep then runs it alone, for the single
-    run's own error).
+    run's own error). ``path`` (:data:`PATHS`) steps the fixed-voltage runs; controlled runs
+    take the one-call-per-run path either way.
     """
     if failed not in ("raise", "none"):
         raise ValueError(f"failed must be 'raise' or 'none', got {failed!r}")
+    if path not in PATHS:
+        raise ValueError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
     start = time.perf_counter()
     _check(scenarios)
     sc0 = scenarios[0]
@@ -196,7 +206,12 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Resu
     states = np.ascontiguousarray(np.stack([d.state for d in devices]))
     fixed = np.array([i for i in range(n) if i not in ports], dtype=np.int64)
     bad = np.full(n, -1)
-    if fixed.size:
+    if fixed.size and path == "vectorized":
+        threads = numba.get_num_threads()
+        bad[fixed] = step_together(fixed, blocks(fixed.size, threads), X, U, Uf, W, *disc, S,
+                                   d0.kernel, states, d0.params, cmds, dt, d0.nsub, d0.f_rest,
+                                   POSITION_LIMIT, RATE_LIMIT, threads)
+    elif fixed.size:
         bad[fixed] = _step_all(fixed, X, U, Uf, W, *disc, S, d0.kernel, states, d0.params, cmds, dt,
                                d0.nsub, d0.f_rest, POSITION_LIMIT, RATE_LIMIT)
     limits, plant_out = (POSITION_LIMIT, RATE_LIMIT), (out.Co, out.D, out.H, out.Sx)
