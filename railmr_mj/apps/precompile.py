@@ -94,6 +94,8 @@ def warm_results(run: WarmRun) -> list[Result]:
             scenario = dataclasses.replace(scenario, compiled_control=False)
         results = (run_batch([scenario, scenario]) if run.path == "batch"
                    else [simulate(scenario, engine=run.engine)])
+        if run.path == "batch":  # the opt-in vectorized path's kernel (any fixed voltage: one compile)
+            run_batch([scenario, scenario], path="vectorized")
         for res in results:
             res.metrics(t_start=_WARM_SETTLE)  # the comfort filters' kernels
     return results
