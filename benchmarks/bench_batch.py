@@ -51,7 +51,7 @@ from railmr_mj import numba_cache
 
 numba_cache.configure()  # before the modules with kernels are imported (railmr_mj/numba_cache.py)
 
-from railmr_mj.model.analytic import build_matrices, state_space  # noqa: E402
+from railmr_mj.model.analytic import build_matrices, state_space, static_equilibrium  # noqa: E402
 from railmr_mj.model.mr_damper import _substeps  # noqa: E402
 from railmr_mj.model.track import wheelset_inputs  # noqa: E402
 from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_SPENCER, kernel_advance, kernel_force  # noqa: E402
@@ -238,25 +238,29 @@ def breakdown(mode: str, integrator: str, params: str | None, duration: float) -
           f"rest {rest * us:5.2f}" + (" (law, records)" if mode not in ("passive-on", "passive-off") else ""),
           flush=True)
     if mode in ("passive-on", "passive-off"):
-        vectorized_block(sc, mat, disc, S, W, X[0], dev, cmd[0], T)
+        vectorized_block(_specs(mode, duration, range(1, BLOCK + 1), params), mat, disc, S, dev)
 
 
-def vectorized_block(sc, mat, disc, S, W, x0, dev, cmd, T) -> None:
-    """The vectorized path's block of ``BLOCK`` runs in one thread: plant and deflections alone
-    (the dampers off), and the whole step; µs of CPU per run and step."""
-    n = BLOCK
-    Xb = np.zeros((n, T + 1, x0.size))
-    Xb[:, 0] = x0
-    Ub, Ufb = np.zeros((n, T + 1, 4)), np.zeros((n, T + 1, 4))
-    Wb = np.ascontiguousarray(np.broadcast_to(W, (n,) + W.shape))  # one track: the cost is the same
+def vectorized_block(scs, mat, disc, S, dev) -> None:
+    """The vectorized path's block of the runs ``scs`` (their own tracks) in one thread: plant
+    and deflections alone (the dampers off), and the whole step; µs of CPU per run and step."""
+    n, T, dt = len(scs), scs[0].n_steps, scs[0].dt
+    t = np.arange(T + 1) * dt
+    Xb, Ub, Ufb = np.zeros((n, T + 1, 2 * S.shape[1])), np.zeros((n, T + 1, 4)), np.zeros((n, T + 1, 4))
+    Wb = np.zeros((n, T + 1, 16))
+    for i, sc in enumerate(scs):
+        w1, w1d = wheelset_inputs(sc.profile, t, sc.params.vehicle)
+        Wb[i] = np.hstack([w1, w1d])
+        Xb[i, 0, :S.shape[1]] = static_equilibrium(mat, w1[0])
     st = np.zeros((n,) + dev.state.shape)
     runs, bad = np.arange(n, dtype=np.int64), np.full(n, -1)
-    cmds = np.ascontiguousarray(np.broadcast_to(cmd, (n, 4)))
+    cmds = np.ascontiguousarray(np.broadcast_to(scs[0].make_device().saturate(
+        np.asarray(scs[0].make_controller().step(0.0, np.zeros(9), np.zeros(4)), dtype=float)), (n, 4)))
 
     def go(kind):
         st[:] = 0.0
-        st[:, 0] = S @ x0[:S.shape[1]]  # the dampers at rest (Device.start)
-        step_block(runs, 0, n, bad, Xb, Ub, Ufb, Wb, *disc, S, kind, st, dev.params, cmds, sc.dt,
+        st[:, 0] = Xb[:, 0, :S.shape[1]] @ S.T  # the dampers at rest (Device.start)
+        step_block(runs, 0, n, bad, Xb, Ub, Ufb, Wb, *disc, S, kind, st, dev.params, cmds, dt,
                    dev.nsub, dev.f_rest, POSITION_LIMIT, RATE_LIMIT)
     us = 1e6 / (T * n)
     plant = _cpu(lambda: go(KERNEL_NONE), 1)

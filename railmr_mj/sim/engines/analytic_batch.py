@@ -8,7 +8,10 @@ the analytic engine's own compiled loop, so each result is bit for bit the one
 :func:`railmr_mj.sim.engines.analytic.run` gives (``tests/test_batch.py``).
 
 * Fixed voltages (``passive``, ``passive-off``, ``passive-on``): the runs are stepped in
-  parallel threads (numba ``prange``) by :func:`railmr_mj.sim.engines.analytic.segment`.
+  parallel threads (numba ``prange``) by :func:`railmr_mj.sim.engines.analytic.segment`. Opt-in
+  (``path="vectorized"``): blocks of runs stepped together as arrays
+  (:mod:`railmr_mj.sim.engines.analytic_vectorized`), within 1e-12 of the single runs but not
+  bit for bit, so not the default (docs/performance.md, "Batch engine: where the time goes").
 * A compiled law (the velocity laws and the steady-estimator LQG family, ``controllers/law.py``):
   each run has its own controller, control port and records, as a single run; its whole run is
   one call of :func:`railmr_mj.sim.engines.analytic.controlled_segment` (the single run's
