@@ -19,10 +19,11 @@ step's time goes, and the memory per 1000 runs (issue 27 item 1).
 2. **Where a step goes** (one thread, CPU µs per run and engine step, one 10 s run of each mode,
    seed 1): the single run's compiled loop; its plant update alone (the same loop with the
    dampers off: four BLAS products and the sums); the four damper deflections (four BLAS
-   products); the dampers alone, replayed on the run's own deflections and commands (RK4: the
-   mean sub-steps per damper and step); the rest of the loop (for a controlled run: the law
-   and its records); the run's set-up (track inputs, matrices, their exponential) and its
-   Result (outputs, per run). The vectorized block (64 runs in one thread): its plant and
+   products); the dampers alone, replayed on the run's own deflections and commands (the mean
+   RK4 sub-steps per damper and step, or the Rosenbrock steps, estimated as dt over each step's
+   proposed next step); the rest of the loop (for a controlled run: the law and its records;
+   it is the residue of a subtraction, so it holds the noise too); the run's set-up (track
+   inputs, matrices, their exponential) and its Result (outputs, per run). The vectorized block (64 runs in one thread): its plant and
    deflections alone (dampers off), and the whole step. And the floors: one ``tanh``, one
    BLAS call of an 18 × 18 matrix–vector product, in ns.
 
@@ -54,7 +55,7 @@ numba_cache.configure()  # before the modules with kernels are imported (railmr_
 from railmr_mj.model.analytic import build_matrices, state_space, static_equilibrium  # noqa: E402
 from railmr_mj.model.mr_damper import _substeps  # noqa: E402
 from railmr_mj.model.track import wheelset_inputs  # noqa: E402
-from railmr_mj.sim.devices import KERNEL_NONE, KERNEL_SPENCER, kernel_advance, kernel_force  # noqa: E402
+from railmr_mj.sim.devices import KERNEL_NONE, kernel_advance, kernel_force  # noqa: E402
 from railmr_mj.sim.engines.analytic import discretize_foh, make_result, outputs, segment  # noqa: E402
 from railmr_mj.sim.engines.analytic_batch import run_batch  # noqa: E402
 from railmr_mj.sim.engines.analytic_vectorized import step_block  # noqa: E402
@@ -127,10 +128,17 @@ def aggregate(mode: str, integrator: str, params: str | None, runs: list[int], p
 
 @njit(cache=True)
 def _dampers(kind, st, pk, x, xd, cmd, dt, nsub, f_rest, U, Uf):  # pragma: no cover
-    """The run's damper kernels alone along its deflections x, rates xd and commands cmd."""
+    """The run's damper kernels alone along its deflections x, rates xd and commands cmd; for
+    the Rosenbrock scheme's devices (a fourth state row: each damper's proposed next step), the
+    mean of dt / that step after each engine step (≈ the steps it takes per engine step), else 0."""
+    steps = 0.0
     for k in range(x.shape[0] - 1):
         kernel_advance(kind, st, pk, x[k], xd[k], x[k + 1], xd[k + 1], cmd[k], dt, nsub)
         kernel_force(kind, st, pk, x[k + 1], xd[k + 1], cmd[k], f_rest, U[k + 1], Uf[k + 1])
+        if st.shape[0] > 3:
+            for j in range(st.shape[1]):
+                steps += dt / st[3, j] if st[3, j] > 0.0 else 1.0
+    return steps / ((x.shape[0] - 1) * st.shape[1])
 
 
 @njit(cache=True)
@@ -226,10 +234,11 @@ def breakdown(mode: str, integrator: str, params: str | None, duration: float) -
     x, xd = np.ascontiguousarray(res.deflection), np.ascontiguousarray(res.deflection_rate)
     def dampers():
         dev.start(x[0], xd[0])
-        _dampers(dev.kernel, dev.state, dev.params, x, xd, cmd, dt, dev.nsub, dev.f_rest, U.copy(), Uf.copy())
+        return _dampers(dev.kernel, dev.state, dev.params, x, xd, cmd, dt, dev.nsub, dev.f_rest,
+                        U.copy(), Uf.copy())
     t_damp = _cpu(dampers)
-    sub = (f"{_mean_substeps(dev.params, Uf, cmd, dt, dev.nsub):.2f} sub-steps" if
-           dev.kernel == KERNEL_SPENCER and integrator == "rk4" else "adaptive steps")
+    sub = (f"{_mean_substeps(dev.params, Uf, cmd, dt, dev.nsub):.2f} RK4 sub-steps" if
+           integrator == "rk4" else f"≈ {dampers():.2f} Rosenbrock steps")
     loop = run - t_setup - t_result
     rest = loop - t_plant - t_damp - t_defl
     print(f"{mode:<19} {integrator:<10} single run {run * us:5.2f} µs/step: set-up {t_setup * us:4.2f}, "
