@@ -4,9 +4,10 @@ Today's batch (:mod:`railmr_mj.sim.engines.analytic_batch`, path ``"prange"``) a
 run by the single run's own loop, one run per thread: per step and run, four BLAS calls for
 the plant x⁺ = ((Φx + Γu·u) + Γw0·w) + Γw1·Δw and four for the damper deflections, each a
 matrix–vector product of 18 × 18 or smaller, where the call costs more than its arithmetic
-(``benchmarks/bench_batch.py``, its step breakdown). This path (``"vectorized"``) steps a block of runs
-at once (one block per thread): the plant as a matrix–matrix product over the block's runs per
-step, written as loops with the runs innermost (contiguous, so the compiler vectorises them),
+(``benchmarks/bench_batch.py``, its step breakdown). This path (``"vectorized"``) steps a block
+of runs at once (one block per thread): the plant as a matrix–matrix product over the block's
+runs per step, written as loops with the runs innermost (contiguous, so the compiler vectorises
+them),
 and the Spencer dampers of all the block's runs as one set of runs × 4 dampers
 (:func:`railmr_mj.model.mr_damper.spencer_advance_rows` on the whole set: each damper's
 arithmetic and its order are those of a single run, only more of them side by side).
