@@ -26,8 +26,17 @@ from typing import Any
 import numpy as np
 
 from railmr_mj import defaults
-from railmr_mj.analysis.damper_fit import FIT_MODELS, Damper, DamperFit, fit_damper, nrmse, simulate_record
-from railmr_mj.analysis.damper_map import parse_axis
+from railmr_mj.analysis.damper_fit import (
+    FIT_MODELS,
+    MAX_RESIDUAL_RATIO,
+    Damper,
+    DamperFit,
+    FitExplainsNothing,
+    fit_damper,
+    nrmse,
+    simulate_record,
+)
+from railmr_mj.analysis.damper_map import parse_axis, parse_response_times
 from railmr_mj.apps import atomic_io
 from railmr_mj.apps.damper_map_run import run_map
 from railmr_mj.apps.damper_map_spec import DEFAULT_LAW, MARKED_DAMPERS, MapSpec, realisable_laws
@@ -45,6 +54,7 @@ from railmr_mj.model.damper_record import (
 from railmr_mj.model.mr_damper import POLY_ORDER
 from railmr_mj.model.params import DAMPER_SETS, DEFAULT_DAMPER, DamperModelParams, load_params
 from railmr_mj.model.track_level import SPELLINGS
+from railmr_mj.sim.bounds import check_seed
 from railmr_mj.sim.engines import ENGINES
 
 __all__ = ["add_fit_arguments", "add_check_arguments", "add_map_arguments", "cmd_fit", "cmd_check", "cmd_map",
@@ -68,6 +78,11 @@ def add_fit_arguments(p: argparse.ArgumentParser) -> None:
                    help="records scored but not fitted (the validation NRMSE)")
     _common(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the global stage's random starts (default 0)")
+    p.add_argument("--max-residual-ratio", type=float, default=MAX_RESIDUAL_RATIO, metavar="R",
+                   help="refuse a fit (exit 2, nothing written) whose RMS residual is above R times the "
+                        "training force's standard deviation, what a constant force leaves (default "
+                        f"{MAX_RESIDUAL_RATIO:g}: it explains under 19 %% of the force's variance; 1: "
+                        "refuse only a fit no better than a constant force)")
     p.add_argument("--out", metavar="DIR", required=True, help="write fit.json, damper.toml and the figures here")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
 
@@ -94,6 +109,10 @@ def add_map_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--c-on", default=C_ON, metavar="A:B:N",
                    help=f"the band's ceiling c_On (at the maximum voltage), N·s/m (default {C_ON}); "
                         "bands with c_Off > c_On are skipped")
+    p.add_argument("--response-time", metavar="S[,S…]", default=None,
+                   help="the device's response time τ (s): its damping coefficient follows the command "
+                        "through a first-order lag dc/dt = (c_cmd − c)/τ; a map per τ (0 always "
+                        "included). Default none: the instantaneous device")
     p.add_argument("--law", default=DEFAULT_LAW, choices=realisable_laws(), metavar="NAME",
                    help=f"the law whose desired force the band-limited ideal semiactive device applies "
                         f"(default {DEFAULT_LAW}: the comfort LQG, which compare ranks first with "
@@ -122,8 +141,9 @@ def map_spec_from_args(args: argparse.Namespace) -> MapSpec:
                                 seeds=args.seeds, duration=args.duration, engine=args.engine,
                                 params=args.params, vehicle=args.vehicle)
     dampers = [d for group in args.damper for d in group]
+    taus = () if args.response_time is None else parse_response_times(args.response_time, "--response-time")
     return MapSpec(grid, parse_axis(args.c_off, "--c-off"), parse_axis(args.c_on, "--c-on"), args.law,
-                   MARKED_DAMPERS + tuple(dampers))
+                   MARKED_DAMPERS + tuple(dampers), taus)
 
 
 def cmd_map(args: argparse.Namespace) -> int:
@@ -150,6 +170,10 @@ def cmd_map(args: argparse.Namespace) -> int:
             text = "no band ran" if best is None else (
                 f"best band c_Off {spec.c_off[best[0]]:g}, c_On {spec.c_on[best[1]]:g} N·s/m: {best[2]:+.1f} %")
             print(f"  {m.condition.label()}: {text}; unbounded {m.unbounded_gain_pct['car']:+.1f} %")
+            for r in m.responses[1:]:
+                rb = r.best_band()
+                print(f"    response time {1e3 * r.tau:g} ms: " + ("no band ran" if rb is None else
+                      f"best band c_Off {spec.c_off[rb[0]]:g}, c_On {spec.c_on[rb[1]]:g} N·s/m: {rb[2]:+.1f} %"))
         print(Path(args.out) / "map.md")
     return 0 if report.failed == 0 and report.missing == 0 else 1
 
@@ -171,11 +195,20 @@ def _records(paths: list[str], unit: str) -> list[DamperRecord]:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
+    check_seed(args.seed)  # a negative one was numpy's unnamed "expected non-negative integer"
+    limit = args.max_residual_ratio
+    if not 0 < limit <= 1:  # above 1 a fit worse than a constant force would count as one
+        raise ValueError(f"--max-residual-ratio must be in (0, 1], got {limit!r}")
+    out = Path(args.out)
+    _check_folder(out)
     train, test = _records(args.data, args.length_unit), _records(args.validate, args.length_unit)
     progress = None if args.no_progress else (
         lambda line: print(f"railmr damper fit: {line}", file=sys.stderr, flush=True))
-    fit = fit_damper(args.model, train, test, seed=args.seed, progress=progress)
-    out = Path(args.out)
+    try:
+        fit = fit_damper(args.model, train, test, seed=args.seed, progress=progress, max_residual_ratio=limit)
+    except FitExplainsNothing as exc:  # before --out is touched: no file is taken for a fit
+        raise ValueError(f"{exc}; no fit.json or damper.toml written (--max-residual-ratio sets "
+                         "the limit)") from None
     with folder_lock(out):
         doc = fit_report(fit, train, test)
         # The figures first, the result files last: a failure while drawing leaves no fit.json
@@ -185,6 +218,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
         atomic_io.write_text(out / "damper.toml", damper_toml(fit.params, doc))
     print(dumps(doc) if args.json else _summary(fit, out))
     return 0
+
+
+def _check_folder(out: Path) -> None:
+    """``--out`` can be a folder: checked before a fit of minutes, not when its files are due."""
+    existing = next(p for p in (out.absolute(), *out.absolute().parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"--out {out}: {existing} is a file, not a folder")
 
 
 def cmd_check(args: argparse.Namespace) -> int:
