@@ -8,7 +8,10 @@ the analytic engine's own compiled loop, so each result is bit for bit the one
 :func:`railmr_mj.sim.engines.analytic.run` gives (``tests/test_batch.py``).
 
 * Fixed voltages (``passive``, ``passive-off``, ``passive-on``): the runs are stepped in
-  parallel threads (numba ``prange``) by :func:`railmr_mj.sim.engines.analytic.segment`.
+  parallel threads (numba ``prange``) by :func:`railmr_mj.sim.engines.analytic.segment`. Opt-in
+  (``path="vectorized"``): blocks of runs stepped together as arrays
+  (:mod:`railmr_mj.sim.engines.analytic_vectorized`), within 1e-12 of the single runs but not
+  bit for bit, so not the default (docs/performance.md, "Batch engine: where the time goes").
 * A compiled law (the velocity laws and the steady-estimator LQG family, ``controllers/law.py``):
   each run has its own controller, control port and records, as a single run; its whole run is
   one call of :func:`railmr_mj.sim.engines.analytic.controlled_segment` (the single run's
@@ -47,12 +50,17 @@ from railmr_mj.sim.engines.analytic import (
     outputs,
     segment,
 )
+from railmr_mj.sim.engines.analytic_vectorized import blocks, step_together
 from railmr_mj.sim.scenario import POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 
 __all__ = ["run_batch", "batchable", "batch_refusal", "batch_mismatch", "BatchError", "RunFailure",
-           "FAILED"]
+           "FAILED", "PATHS"]
 
 FAILED = ("raise", "none", "error")  # run_batch's choices for a run that fails (its docstring)
+# How the fixed-voltage runs are stepped: "prange", one run per thread through the single run's
+# own loop (bit for bit, the default); "vectorized", blocks of runs as arrays
+# (``analytic_vectorized``: within 1e-12 relative of the single runs, not bit for bit).
+PATHS = ("prange", "vectorized")
 
 
 class BatchError(ValueError):
@@ -190,7 +198,8 @@ def _run_threads(calls, threads: int) -> list:
         return list(pool.map(lambda c: c(), calls))
 
 
-def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Result | RunFailure | None]:
+def run_batch(scenarios: Sequence[Scenario], failed: str = "raise",
+              path: str = "prange") -> list[Result | RunFailure | None]:
     """Simulate scenarios of one vehicle together (module docstring); Results in input order.
 
     Fixed-voltage and controlled runs may be mixed. Wall times are the batch's share per run
@@ -210,9 +219,14 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Resu
         ``"error"`` every failure is one run's: the others finish, each Result bit for bit what a
         batch without the failed runs gives (``tests/test_hostile_surfaces.py``); the runs must
         match the first run that can batch.
+    path : {"prange", "vectorized"}
+        How the fixed-voltage runs are stepped (:data:`PATHS`); controlled runs take the
+        one-call-per-run path either way.
     """
     if failed not in FAILED:
         raise ValueError(f"failed must be one of {', '.join(map(repr, FAILED))}, got {failed!r}")
+    if path not in PATHS:
+        raise ValueError(f"path must be one of {', '.join(PATHS)}, got {path!r}")
     start = time.perf_counter()
     if failed == "raise":
         _check(scenarios)
@@ -259,7 +273,12 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise") -> list[Resu
                                             for i in range(n)]))
     fixed = np.array([i for i in live if i not in ports], dtype=np.int64)
     bad = np.full(n, -1)
-    if fixed.size:
+    if fixed.size and path == "vectorized":
+        threads = numba.get_num_threads()
+        bad[fixed] = step_together(fixed, blocks(fixed.size, threads), X, U, Uf, W, *disc, S,
+                                   d0.kernel, states, d0.params, cmds, dt, d0.nsub, d0.f_rest,
+                                   POSITION_LIMIT, RATE_LIMIT, threads)
+    elif fixed.size:
         bad[fixed] = _step_all(fixed, X, U, Uf, W, *disc, S, d0.kernel, states, d0.params, cmds, dt,
                                d0.nsub, d0.f_rest, POSITION_LIMIT, RATE_LIMIT)
     limits, plant_out = (POSITION_LIMIT, RATE_LIMIT), (out.Co, out.D, out.H, out.Sx)
