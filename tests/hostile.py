@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -53,18 +54,24 @@ class Runner:
         reqs = [self._request(argv, cwd, None, None) for argv in argvs]
         return [self._proc(req, rc) for req, rc in zip(reqs, self._send({"batch": reqs}))]
 
+    def start(self, *argv: str, cwd: Path | None = None) -> "Started":
+        """Start ``railmr argv`` in a forked child and return at once: for a test that signals
+        the command while it runs (:class:`Started`)."""
+        req = self._request(argv, cwd, None, None)
+        return Started(self, req, self._send({"start": req}, "pid"))
+
     def _request(self, argv, cwd, umask, fsize) -> dict:
         self.n += 1
         out, err = self.scratch / f"{self.n}.out", self.scratch / f"{self.n}.err"
         return {"argv": [str(a) for a in argv], "cwd": str(cwd or self.scratch),
                 "stdout": str(out), "stderr": str(err), "umask": umask, "fsize": fsize}
 
-    def _send(self, req: dict):
+    def _send(self, req: dict, key: str = "rc"):
         self.proc.stdin.write(json.dumps(req) + "\n")
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         assert line, "the hostile server died"
-        return json.loads(line)["rc"]
+        return json.loads(line)[key]
 
     @staticmethod
     def _proc(req: dict, rc: int) -> Proc:
@@ -74,6 +81,38 @@ class Runner:
     def close(self) -> None:
         self.proc.stdin.close()
         self.proc.wait(timeout=30)
+
+
+class Started:
+    """A ``railmr`` command running in a child of the warm server (:meth:`Runner.start`), with
+    the part of ``subprocess.Popen`` the signal tests use. The child is the server's, so the
+    server waits for it (:meth:`wait`); ``pid`` is the command's own process, the one to signal."""
+
+    def __init__(self, runner: Runner, req: dict, pid: int) -> None:
+        self.runner, self.req, self.pid = runner, req, pid
+        self.returncode: int | None = None
+
+    def send_signal(self, sig: int) -> None:
+        os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+    def poll(self) -> int | None:
+        """The exit code if the command has ended, else None."""
+        return self.wait(0.0, check=False)
+
+    def wait(self, timeout: float, check: bool = True) -> int | None:
+        """The exit code once the command has ended (negative: killed by that signal); fails
+        the test if it still runs after ``timeout`` seconds (unless not ``check``)."""
+        if self.returncode is None:
+            self.returncode = self.runner._send({"wait": self.pid, "timeout": timeout})
+        assert self.returncode is not None or not check, f"railmr {self.req['argv']} still runs after {timeout} s"
+        return self.returncode
+
+    def result(self, timeout: float) -> Proc:
+        """Its exit code, stdout and stderr once it has ended (within ``timeout`` seconds)."""
+        return self.runner._proc(self.req, self.wait(timeout))
 
 
 def assert_one_line(proc: Proc, code: int = 2, words: str | None = None) -> str:

@@ -9,6 +9,10 @@ descriptors 1 and 2 and exit status, as ``python -m railmr_mj.apps.cli`` would h
 exception escaping ``main`` prints its traceback and exits 1. The reply is ``{"rc": N}``.
 A request ``{"batch": [REQUEST, ...]}`` forks one child per request at once (they run
 concurrently, each its own process) and replies ``{"rc": [N, ...]}`` when all have ended.
+A request ``{"start": REQUEST}`` forks its child and replies ``{"pid": PID}`` at once, for a
+test that signals the command while it runs; ``{"wait": PID, "timeout": SECONDS}`` replies
+``{"rc": N}`` when that child has ended, or ``{"rc": null}`` if it is still running after the
+timeout (0: a poll).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import os
 import resource
 import signal
 import sys
+import time
 import traceback
 
 
@@ -47,6 +52,19 @@ def _child(req: dict, main) -> None:
     os._exit(rc if isinstance(rc, int) else 1)
 
 
+def _wait(pid: int, timeout: float) -> int | None:
+    """The exit code of the started child ``pid`` once it has ended (negative: killed by that
+    signal, as ``subprocess``), or None while it still runs after ``timeout`` seconds."""
+    end = time.monotonic() + timeout
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status)
+        if time.monotonic() >= end:
+            return None
+        time.sleep(0.02)
+
+
 def serve() -> None:
     from railmr_mj.apps.cli import main
 
@@ -64,6 +82,19 @@ def serve() -> None:
     protocol = os.fdopen(saved[0], "w")
     for line in sys.stdin:
         req = json.loads(line)
+        if "wait" in req:
+            reply = {"rc": _wait(req["wait"], req["timeout"])}
+        elif "start" in req:
+            pid = os.fork()
+            if pid == 0:
+                _child(req["start"], main)
+            reply = {"pid": pid}
+        else:
+            reply = None
+        if reply is not None:
+            protocol.write(json.dumps(reply) + "\n")
+            protocol.flush()
+            continue
         batch = req.get("batch", [req])
         pids = []
         for one in batch:  # all forked before any is waited for: they run at the same time

@@ -1,6 +1,8 @@
 """Faults on the distributed engine (issue 14): a real scheduler and two worker processes on
 127.0.0.1; one worker is killed mid-sweep; the sweep completes on the survivor with no run
-lost or duplicated in the table; the scheduler killed mid-sweep is one line."""
+lost or duplicated in the table; the scheduler killed mid-sweep is one line. The sweep itself
+(the Dask client) runs in a process forked from the warm server (tests/hostile.py): a process
+of its own, without a fresh interpreter's start-up, which these faults are not about."""
 
 from __future__ import annotations
 
@@ -91,22 +93,22 @@ def dask_cluster(tmp_path_factory):
     cluster.close()
 
 
-def test_a_killed_worker_loses_no_run(dask_cluster, tmp_path):
+def test_a_killed_worker_loses_no_run(dask_cluster, warm_railmr, tmp_path):
     address, procs = dask_cluster.ensure(workers=2)
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "railmr_mj.apps.cli", "sweep", "--duration", "2", "--engine", "mujoco",
+    args = ["sweep", "--duration", "2", "--engine", "mujoco",
             "--seeds", "1-8", "--no-progress", "--json", "--out", str(out), "--dask", address]
-    sweep = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(), cwd=ROOT)
+    sweep = warm_railmr.start(*args, cwd=ROOT)
     end = time.monotonic() + 120
     while not any(out.glob("runs/*/summary.json")):
-        assert time.monotonic() < end and sweep.poll() is None, sweep.stderr.read() if sweep.poll() else "timeout"
+        assert time.monotonic() < end and sweep.poll() is None, sweep.result(0).err if sweep.poll() else "timeout"
         time.sleep(0.1)
     _stop(procs[1])  # one worker killed mid-sweep
-    stdout, stderr = sweep.communicate(timeout=300)
-    if sweep.returncode != 0:  # the run the killed worker held may be reported lost: resumable
-        assert sweep.returncode == 1 and "lost" in stderr, stderr
-        sweep = subprocess.run(args, capture_output=True, text=True, env=env(), cwd=ROOT, timeout=300)
-        stdout = sweep.stdout
+    done = sweep.result(300)
+    stdout = done.out
+    if done.rc != 0:  # the run the killed worker held may be reported lost: resumable
+        assert done.rc == 1 and "lost" in done.err, done.err
+        stdout = warm_railmr(*args, cwd=ROOT).out
     report = json.loads(stdout)
     assert report["missing"] == 0 and report["failed"] == 0
     rows = (out / "results.csv").read_text().splitlines()[1:]
@@ -115,20 +117,21 @@ def test_a_killed_worker_loses_no_run(dask_cluster, tmp_path):
     assert len(list(out.glob("runs/*/summary.json"))) == 8
 
 
-def test_the_scheduler_going_away_is_one_line(dask_cluster, tmp_path):
+def test_the_scheduler_going_away_is_one_line(dask_cluster, warm_railmr, tmp_path):
     address, procs = dask_cluster.ensure(workers=1)
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "railmr_mj.apps.cli", "sweep", "--duration", "2", "--engine", "mujoco",
+    args = ["sweep", "--duration", "2", "--engine", "mujoco",
             "--seeds", "1-12", "--no-progress", "--out", str(out), "--dask", address]
-    sweep = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(), cwd=ROOT)
+    sweep = warm_railmr.start(*args, cwd=ROOT)
     end = time.monotonic() + 120
     while not any(out.glob("runs/*/summary.json")):
         assert time.monotonic() < end and sweep.poll() is None
         time.sleep(0.1)
     _stop(procs[0])  # the scheduler
-    _, stderr = sweep.communicate(timeout=120)
+    done = sweep.result(120)
+    stderr = done.err
     lines = stderr.strip().splitlines()
-    assert sweep.returncode == 2 and len(lines) == 1 and "went away" in lines[0], stderr
+    assert done.rc == 2 and len(lines) == 1 and "went away" in lines[0], stderr
     for path in out.glob("runs/*/summary.json"):
         assert json.loads(path.read_text())["status"] == "ok"  # finished runs kept, complete
     assert len((out / "results.csv").read_text().splitlines()) == 1 + 12

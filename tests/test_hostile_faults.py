@@ -1,6 +1,10 @@
 """Faults of the hostile suite (issue 14): interrupted, concurrent, full-disk and stale results,
-signals and replay: signals, pools and start-up in real subprocesses with real signals, the rest
-in processes forked from the warm server (tests/hostile.py)."""
+signals and replay. Every command runs in a process of its own forked from the warm server
+(tests/hostile.py): real processes, real signals and real pools (a sweep's pool starts its own
+forkserver and workers), without a fresh interpreter's seconds of imports and kernel loading
+per command, which no test here is about (each signal lands after the start-up: on the results'
+writing or on a finished run). Only the closed-stdout test starts a fresh interpreter: it is
+about the interpreter's own exit."""
 
 from __future__ import annotations
 
@@ -16,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
-from hostile import ROOT, Proc, assert_one_line, env
+from hostile import ROOT, assert_one_line, env
 
 from railmr_mj.apps.folder_lock import folder_lock
 from railmr_mj.apps.sweep import SweepSpec, run_sweep
@@ -25,14 +29,6 @@ pytestmark = pytest.mark.slow  # real processes, real signals, waits on them
 
 CLI = [sys.executable, "-m", "railmr_mj.apps.cli"]
 SHORT = dict(duration=0.3, settle=0.0, engine="analytic")
-
-
-def start(*args, cwd=None) -> subprocess.Popen:
-    """``railmr args`` started in a fresh interpreter: for what a forked child cannot show
-    (signals, pools, start-up); the rest of this file uses the warm server's children
-    (``warm_railmr``)."""
-    return subprocess.Popen([*CLI, *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env(), cwd=cwd or ROOT)
 
 
 def _wait_for(predicate, timeout: float, what: str) -> None:
@@ -136,16 +132,16 @@ def test_full_disk_sweep_keeps_finished_runs(warm_railmr, tmp_path):
 # --- signals ---------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
-def test_signal_during_run_is_one_line(tmp_path, sig, code):
-    p = start("run", "--duration", "20", "--engine", "mujoco", "--out", tmp_path)
+def test_signal_during_run_is_one_line(warm_railmr, tmp_path, sig, code):
+    p = warm_railmr.start("run", "--duration", "20", "--engine", "mujoco", "--out", tmp_path, cwd=ROOT)
     # The output folder's lock is taken when the simulation has ended and the results are
     # written (cli._write_run): the signal lands while the series is compressed and written
     # (about 1 s of a 20 s run's; an event, not a fixed sleep, which on a loaded machine the
-    # imports alone can outlast, so that the signal met Python's defaults).
+    # simulation can outlast, so that the signal met the run instead of the writing).
     _wait_for(lambda: (tmp_path / ".railmr.lock").exists(), 120, "the run to write its results")
     p.send_signal(sig)
     assert p.wait(timeout=60) == code
-    assert_one_line(Proc(p.returncode, p.stdout.read(), p.stderr.read()), code, "interrupted")
+    assert_one_line(p.result(0), code, "interrupted")
     assert not (tmp_path / "summary.json").exists() and not (tmp_path / "timeseries.npz").exists()
     _no_temp_files(tmp_path)
 
@@ -168,18 +164,18 @@ def _alive(procs: list[psutil.Process]) -> list[psutil.Process]:
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_signal_to_sweep_stops_the_pool_and_keeps_finished_runs(warm_railmr, tmp_path, sig, code):
-    p = start(*_sweep_args(tmp_path))
+    p = warm_railmr.start(*_sweep_args(tmp_path), cwd=ROOT)
     _wait_for(lambda: any(tmp_path.glob("runs/*/summary.json")), 120, "a finished run")
     family = _descendants(p.pid)
     assert len(family) >= 3  # forkserver, workers (and the resource tracker)
     p.send_signal(sig)
     assert p.wait(timeout=60) == code
-    line = assert_one_line(Proc(p.returncode, p.stdout.read(), p.stderr.read()), code, "pool is stopped")
+    line = assert_one_line(p.result(0), code, "pool is stopped")
     _wait_for(lambda: not _alive(family), 10, "the pool's processes to end")
     kept = {q.parent.name for q in tmp_path.glob("runs/*/summary.json")}
     assert f"{len(kept)} finished runs are kept" in line
-    # The resume is the same sweep (the number of workers is not part of it): in-process in a
-    # warm fork, for it shows what the signal left, not how a pool starts (that is above).
+    # The resume is the same sweep (the number of workers is not part of it), in one process:
+    # it shows what the signal left, not how a pool starts (that is above).
     again = warm_railmr(*_sweep_args(tmp_path, workers=1))
     report = json.loads(again.out)
     assert again.rc == 0 and report["skipped"] == len(kept) and report["completed"] == 6 - len(kept)
@@ -187,8 +183,8 @@ def test_signal_to_sweep_stops_the_pool_and_keeps_finished_runs(warm_railmr, tmp
     assert len(rows) == 6 and len({r.split(",")[0] for r in rows}) == 6  # none lost, none twice
 
 
-def test_sigkill_of_the_sweep_leaves_no_orphans(tmp_path):
-    p = start(*_sweep_args(tmp_path))
+def test_sigkill_of_the_sweep_leaves_no_orphans(warm_railmr, tmp_path):
+    p = warm_railmr.start(*_sweep_args(tmp_path), cwd=ROOT)
     _wait_for(lambda: len(_descendants(p.pid)) >= 3, 60, "the pool")
     time.sleep(1.0)
     family = _descendants(p.pid)
