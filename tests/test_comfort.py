@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.fft import next_fast_len
 
 from railmr_mj.analysis import comfort as cf
 from railmr_mj.analysis import weighting as w
@@ -111,9 +112,11 @@ WK = lambda f: _iso_weight(f, 0.4, 100, 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91
 
 
 def _fft_weighted(a: np.ndarray, dt: float, gain) -> np.ndarray:
-    """Zero-padded to 4× so that the product is a linear (not circular) convolution: the
-    analogue filter applied to the record from rest, as a measuring instrument does."""
-    n = 4 * a.size
+    """Zero-padded to at least 4× so that the product is a linear (not circular) convolution:
+    the analogue filter applied to the record from rest, as a measuring instrument does. The
+    length is the next one with small prime factors: 4× a 40 s record at 0.5 ms (320004 =
+    4·9·8889, a factor 2963) took 0.5 s an FFT pair, the next fast length (320166) 0.01 s."""
+    n = next_fast_len(4 * a.size, real=True)
     f = np.fft.rfftfreq(n, dt)
     return np.fft.irfft(np.fft.rfft(a, n) * gain(f), n)[: a.size]
 

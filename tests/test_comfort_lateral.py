@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.fft import next_fast_len
 
 from railmr_mj.analysis import comfort as cf
 from railmr_mj.analysis import comfort_lateral as lat
@@ -41,7 +42,9 @@ def _wd(f: np.ndarray) -> np.ndarray:
 
 
 def _fft_weighted(a: np.ndarray, gain) -> np.ndarray:
-    n = 4 * a.size  # zero-padded: a linear convolution, the analogue filter from rest
+    # Zero-padded to at least 4×: a linear convolution, the analogue filter from rest (at a
+    # length with small prime factors, where FFTs are fast: tests/test_comfort.py).
+    n = next_fast_len(4 * a.size, real=True)
     f = np.fft.rfftfreq(n, DT)
     return np.fft.irfft(np.fft.rfft(a, n) * gain(f), n)[: a.size]
 
