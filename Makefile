@@ -22,12 +22,13 @@ reproduce: $(STAMP)
 # CI's command (.ci/run); `test-fast` skips the ones marked `slow` (whole reproductions and
 # validations, real subprocesses and signals, process pools, Dask clusters, long damper loops)
 # for the edit-test loop. Both run on every core (pytest-xdist; worksteal: an idle worker takes
-# tests from a busy one, measured 226 s against 251 s with the default) and print the 15 slowest.
+# tests from a busy one, measured 226 s against 251 s with the default) and print the 15 slowest,
+# with one BLAS thread per worker as `railmr` runs (railmr_mj/apps/launch.py).
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15
 
 test-fast: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15 -m "not slow"
+	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15 -m "not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_engines.py --engines analytic,mujoco

@@ -35,6 +35,8 @@ import os
 import statistics
 import time
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: the process time is the run's own, as `railmr` runs
+
 from railmr_mj import numba_cache
 
 numba_cache.configure()  # before the modules with kernels are imported (railmr_mj/numba_cache.py)

@@ -3,6 +3,7 @@
 A command that may run a process pool (:data:`POOL_COMMANDS`, unless ``--workers 1`` or
 ``--dask``) starts the forkserver (``railmr_mj/forkserver.py``) first, so that the server
 imports and warms up while this process imports the same stack (about 1 s) instead of after.
+It also runs numpy's BLAS on one thread unless ``OPENBLAS_NUM_THREADS`` is set.
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ def may_use_pool(argv: list[str]) -> bool:
 
 def main() -> int:
     argv = sys.argv[1:]
+    # One BLAS thread unless the user says otherwise, set before numpy loads OpenBLAS: the
+    # vehicle's matrices are small, so BLAS threads only contend (a 10 s full-vehicle run 0.054
+    # against 0.102 s of wall time, docs/performance.md), and pool workers inherit it.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     numba_cache.configure()  # first: before the server starts and before any kernel is imported
     if may_use_pool(argv):
         forkserver.start()
