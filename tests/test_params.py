@@ -98,6 +98,8 @@ def test_a_bad_value_names_the_file_it_came_from(tmp_path):
     full.write_text("[mr_damper]\nc0a = -1\n")
     with pytest.raises(ParamsError, match=r"full\.toml: \[mr_damper\] c0a must be > 0"):
         load_full_params(full)
+    full.write_text("[mr_damper]\nc0a = 20000.0\n[vehicle]\nmc = 40000.0\n")  # good values pass
+    assert load_full_params(full).params.mr_damper.c0a == 20000.0
     (tmp_path / "folder.toml").mkdir()
     with pytest.raises(ParamsError, match="not a regular file"):
         load_params(vehicle=str(tmp_path / "folder.toml"))

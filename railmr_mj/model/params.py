@@ -472,7 +472,7 @@ def check_sections(override: Mapping[str, Any], source: str) -> None:
     ParamsError
         An unknown section or key, a value that breaks its rule.
     """
-    _merge(_shipped_values(), override, source)
+    _merge({section: {} for section in SECTIONS}, override, source)  # the checks only: no values kept
 
 
 def _build(values: Mapping[str, Mapping[str, Any]], source: str) -> Params:
