@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 reproduce: $(STAMP)
-	@echo "railmr reproduce: about 60 s on 2 cores (measured; a fresh install first spends about 80 s compiling the kernels, railmr compile)"
+	@echo "railmr reproduce: about 50 s on 2 cores (measured 48 s; a fresh install first spends about 110 s compiling the kernels, railmr compile)"
 	$(VENV)/bin/railmr reproduce --out out/reproduction
 
 # Test tiers (markers registered in pyproject.toml). `test` runs every test, the README's and
