@@ -202,3 +202,11 @@ def test_the_response_time_travels_with_the_run(p):
     law = dataclasses.replace(_spec(parse_response_times("0.02")).grid, modes=(DEFAULT_LAW,)).cases()
     case = band_cases(_spec(parse_response_times("0.02")), law)[-1].case
     assert Case.from_dict(case.to_dict()) == case and case.runspec().device_band[2] == 0.02
+
+
+def test_a_response_time_needs_a_finite_ceiling():
+    """A lagging coefficient is not capped by |f_d|: with τ > 0 an unbounded c_On is refused
+    (a run with it diverged at t = 0.024 s), without τ it is the unbounded device as before."""
+    with pytest.raises(ValueError, match="finite C_ON"):
+        RunSpec(**RUN, device_band=(0.0, math.inf, 0.01))
+    assert RunSpec(**RUN, device_band=(0.0, math.inf)).device_band == (0.0, math.inf)

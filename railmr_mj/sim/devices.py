@@ -284,6 +284,8 @@ def _ideal_semiactive(params: Params, dt: float, substep: float,
     tau = float(options.get("tau", 0.0))
     if not (math.isfinite(tau) and tau >= 0.0):
         raise DeviceError(f"ideal-semiactive needs a response time 0 <= tau < inf s, got {tau}")
+    if tau > 0.0 and not math.isfinite(c_hi):  # the lagging c is not capped by |f_d| (docs/damper_map.md)
+        raise DeviceError("ideal-semiactive with a response time tau > 0 needs a finite c_max")
     # τ = 0: the instantaneous device, its parameters (and so its kernel branch) as they were.
     params = np.array([c_lo, c_hi]) if tau == 0.0 else np.array([c_lo, c_hi, tau])
     return _Compiled("ideal-semiactive", "mr", "force", KERNEL_SEMIACTIVE, params=params)

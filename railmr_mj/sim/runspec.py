@@ -203,6 +203,10 @@ class RunSpec:
             raise ValueError(f"--device-band needs 0 <= C_OFF <= C_ON N·s/m, got {lo:g}, {hi:g}")
         if tau and not (math.isfinite(tau[0]) and tau[0] >= 0.0):
             raise ValueError(f"--device-band needs a response time 0 <= TAU < inf s, got {tau[0]:g}")
+        if tau and tau[0] > 0.0 and not math.isfinite(hi):
+            raise ValueError("--device-band with a response time needs a finite C_ON: a lagging "
+                             "coefficient is not capped by the desired force, and an unbounded "
+                             "one makes the held force's step diverge (docs/damper_map.md)")
         device = self.device if self.device is not None else MODES[self.mode].device
         if device != "ideal-semiactive":
             raise ValueError(f"--device-band bounds the ideal-semiactive device, not {device!r} "
