@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
+import signal
 
 import pytest
 from hostile import fingerprint
@@ -135,21 +137,6 @@ def _refused(capsys, argv: list[str], words: str) -> None:
     assert words in lines[0], lines[0]
 
 
-def _refused(capsys, argv: list[str], words: str) -> None:
-    capsys.readouterr()
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse's own exit (its error prints one line first)
-        rc = exc.code
-    cap = capsys.readouterr()
-    lines = [line for line in cap.err.splitlines() if line.strip() and not line.startswith(NOTICE)]
-    assert "Traceback" not in cap.err and "Warning" not in cap.err, cap.err[-2000:]
-    assert not re.search(r"\bnan\b", cap.out, re.IGNORECASE), cap.out[-2000:]
-    assert rc == 2, (rc, cap.err[-2000:])
-    assert len(lines) == 1 and lines[0].startswith("railmr") and "internal error" not in lines[0], lines
-    assert words in lines[0], lines[0]
-
-
 def _commands(parser: argparse.ArgumentParser, prefix: str = "") -> set[str]:
     """Every command path of ``parser`` ("run", "damper", "damper fit", …)."""
     found = set()
@@ -189,3 +176,23 @@ def test_every_command_is_attacked():
     """A command or subcommand added to the CLI without hostile cases here fails this test."""
     assert {"reproduce", "view", "compile", "matrices", "damper-demo", "damper demo"} <= COMMANDS
     assert COMMANDS - set(BY_COMMAND) == set()
+
+
+def test_a_fifo_is_refused_not_waited_on(capsys, tmp_path):
+    """A FIFO without a writer as an input file is refused in one line: opening it blocked
+    `--params`, damper records and track files until killed (the review's finding)."""
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+
+    def hung(signum, frame):
+        raise TimeoutError("the command waited on the FIFO")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(30)
+    try:
+        for argv in (["modes", "--params", str(fifo)], ["damper", "check", str(fifo)],
+                     ["run", "--track", str(fifo), "--duration", "0.1"]):
+            _refused(capsys, argv, "not a regular file")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)

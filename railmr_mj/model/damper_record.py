@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import csv
 import os
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -31,6 +30,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from railmr_mj.messages import clip, unknown_name
+from railmr_mj.model.files import open_regular
 
 __all__ = ["DamperRecord", "DamperDataError", "read_damper_csv", "LENGTH_UNITS", "RATE_WINDOW_S",
            "MAX_RATE", "MAX_FORCE", "MAX_COMMAND", "MAX_DURATION", "check_force"]
@@ -124,11 +124,11 @@ def read_damper_csv(path: str | Path, length_unit: str = "m") -> DamperRecord:
 
 def _read_columns(path: Path) -> dict[str, np.ndarray]:
     try:
-        with path.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark
-            info = os.fstat(fh.fileno())
-            if not stat.S_ISREG(info.st_mode):  # /dev/zero would be read until memory runs out
-                raise DamperDataError(f"{path}: not a regular file, so not a damper record")
-            if info.st_size > MAX_BYTES:
+        # A regular file only (/dev/zero would be read until memory runs out, a FIFO waited on);
+        # utf-8-sig: a spreadsheet's byte-order mark.
+        with open(open_regular(path, "damper record", DamperDataError), newline="",
+                  encoding="utf-8-sig") as fh:
+            if os.fstat(fh.fileno()).st_size > MAX_BYTES:
                 raise DamperDataError(f"{path}: larger than {MAX_BYTES} bytes, so not a damper record; "
                                       "decimate it")
             rows = list(csv.reader(fh))

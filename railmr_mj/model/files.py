@@ -10,7 +10,20 @@ import os
 import stat
 from pathlib import Path
 
-__all__ = ["read_bounded"]
+__all__ = ["open_regular", "read_bounded"]
+
+
+def open_regular(path: str | Path, what: str, error: type[Exception]) -> int:
+    """A read-only descriptor of ``path`` if it is a regular file, else ``error`` (one line).
+
+    Opened non-blocking, so that a FIFO without a writer is refused instead of waited on (for a
+    regular file the flag changes nothing). FileNotFoundError propagates.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise error(f"{path}: not a regular file, so not a {what}")
+    return fd
 
 
 def read_bounded(path: str | Path, limit: int, what: str, error: type[Exception]) -> bytes:
@@ -21,9 +34,7 @@ def read_bounded(path: str | Path, limit: int, what: str, error: type[Exception]
     """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
-                raise error(f"{path}: not a regular file, so not a {what}")
+        with open(open_regular(path, what, error), "rb") as fh:
             data = fh.read(limit + 1)
     except (FileNotFoundError, error):
         raise
