@@ -137,6 +137,13 @@ def test_run_chunk_out_streams_the_series_and_its_digest(tmp_path, capsys):
             assert np.array_equal(series[name], npz[name], equal_nan=True), name
         assert main(args + ["--chunk", "0.5", "--decimate", "7", "--out", str(folder)]) == 0
         assert np.array_equal(read_series(folder / SERIES_FILE)["qdd"], npz["qdd"][::7])
+    # One series per folder: a whole run into the chunked run's folder replaces its series, and
+    # back (a summary always describes the one series beside it).
+    assert main(args + ["--out", str(folder)]) == 0
+    assert sorted(p.name for p in folder.glob("timeseries.*")) == ["timeseries.npz"]
+    assert main(args + ["--chunk", "0.5", "--out", str(folder)]) == 0
+    assert sorted(p.name for p in folder.glob("timeseries.*")) == [SERIES_FILE]
+    capsys.readouterr()
 
 
 @pytest.mark.parametrize("extra, words", [

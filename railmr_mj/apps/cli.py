@@ -175,6 +175,7 @@ def _write_run(out: Path, res: Result, report: dict) -> None:
     under the folder's lock: a summary.json present always describes the series beside it."""
     with folder_lock(out):
         (out / "summary.json").unlink(missing_ok=True)  # no stale summary beside a new series
+        (out / "timeseries.arrow").unlink(missing_ok=True)  # nor a chunked run's series
         digest = atomic_io.write_npz(out / "timeseries.npz", _series(res))
         files = {"timeseries.npz": {"sha256": digest}}
         atomic_io.write_text(out / "summary.json", dumps({**report, "files": files}, indent=2))
@@ -289,6 +290,7 @@ def _run_chunked(args: argparse.Namespace, mode: str, folder: Path | None) -> _R
     with lock:
         if folder is not None:
             (folder / "summary.json").unlink(missing_ok=True)  # no stale summary beside a new series
+            (folder / "timeseries.npz").unlink(missing_ok=True)  # nor a whole run's series
         run = run_long(sc, spec.t_start, args.chunk, folder, args.decimate, progress)
         res = run.last
         res.spec = spec.resolved(params)
