@@ -133,13 +133,13 @@ def test_full_disk_sweep_keeps_finished_runs(warm_railmr, tmp_path):
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_signal_during_run_is_one_line(warm_railmr, tmp_path, sig, code):
-    p = warm_railmr.start("run", "--duration", "20", "--engine", "analytic", "--out", tmp_path, cwd=ROOT)
+    p = warm_railmr.start("run", "--duration", "60", "--engine", "analytic", "--out", tmp_path, cwd=ROOT)
     # The output folder's lock is taken when the simulation has ended and the results are
-    # written (cli._write_run): the signal lands while the series is compressed and written
-    # (about 1 s of a 20 s run's; an event, not a fixed sleep, which on a loaded machine the
-    # simulation can outlast, so that the signal met the run instead of the writing). The
-    # signal meets the writing, after the engine has finished: the analytic engine, whose 20 s
-    # cost less than MuJoCo's, writes a series of the same arrays and shapes (15.5 MB).
+    # written (cli._write_run): the signal lands while the series is written and checked (an
+    # event, not a fixed sleep, which on a loaded machine the simulation can outlast, so that
+    # the signal met the run instead of the writing). 60 s of series (about 60 MB, stored, not
+    # compressed) take 0.5–1 s to write and check, a window ten times the 50 ms poll's; the
+    # analytic engine, whose 60 s cost less than MuJoCo's, writes the same arrays and shapes.
     _wait_for(lambda: (tmp_path / ".railmr.lock").exists(), 120, "the run to write its results")
     p.send_signal(sig)
     assert p.wait(timeout=60) == code
