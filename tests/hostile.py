@@ -3,6 +3,7 @@ one-line-error assertion, and fingerprints of finished results (to prove nothing
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -11,6 +12,8 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+
+import psutil
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,6 +39,7 @@ class Runner:
     def __init__(self, scratch: Path) -> None:
         self.scratch = scratch
         self.n = 0
+        self.started: list[Started] = []  # killed at close if a failed test left one running
         self.proc = subprocess.Popen([sys.executable, str(ROOT / "tests" / "hostile_server.py")],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      env=env(), cwd=scratch)
@@ -58,7 +62,9 @@ class Runner:
         """Start ``railmr argv`` in a forked child and return at once: for a test that signals
         the command while it runs (:class:`Started`)."""
         req = self._request(argv, cwd, None, None)
-        return Started(self, req, self._send({"start": req}, "pid"))
+        started = Started(self, req, self._send({"start": req}, "pid"))
+        self.started.append(started)
+        return started
 
     def _request(self, argv, cwd, umask, fsize) -> dict:
         self.n += 1
@@ -79,6 +85,10 @@ class Runner:
                     Path(req["stderr"]).read_text(errors="replace"))
 
     def close(self) -> None:
+        for started in self.started:  # a test that failed before its wait: no orphan pools
+            if started.poll() is None:
+                started.kill_tree()
+                started.wait(30.0, check=False)
         self.proc.stdin.close()
         self.proc.wait(timeout=30)
 
@@ -97,6 +107,17 @@ class Started:
 
     def kill(self) -> None:
         self.send_signal(signal.SIGKILL)
+
+    def kill_tree(self) -> None:
+        """SIGKILL to the command and every process it started (its pool, its forkserver)."""
+        try:
+            parent = psutil.Process(self.pid)
+            family = parent.children(recursive=True)
+        except psutil.NoSuchProcess:
+            return
+        for proc in [*family, parent]:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                proc.kill()
 
     def poll(self) -> int | None:
         """The exit code if the command has ended, else None."""
