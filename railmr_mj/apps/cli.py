@@ -523,7 +523,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_export(p, "with --out: also write results.FMT (the run's row: a sweep's columns) and "
                "timeseries.FMT (one column per signal component); mat: results.mat holds both")
     p.add_argument("--chunk", type=float, default=None, metavar="SECONDS",
-                   help="step the run in chunks of SECONDS simulated seconds (e.g. 10) and compute "
+                   help="step the run in chunks of about SECONDS simulated seconds (e.g. 10; rounded "
+                        "to whole engine segments of 2000 steps, 1 s at dt = 5e-4 s) and compute "
                         "the metrics as it goes: memory set by the chunk, not the duration; with "
                         "--out, timeseries.arrow (Arrow IPC, written chunk by chunk) instead of "
                         "timeseries.npz; metrics within 1e-9 of the whole run's; analytic engine, "

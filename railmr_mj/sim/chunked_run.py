@@ -38,7 +38,6 @@ CHUNK_SECONDS = 10.0
 CHUNK_MODES = ("passive", "passive-off", "passive-on")
 """The Scenario modes a chunked run steps (no controller, or a fixed voltage)."""
 
-_IDLE_EVERY = 2000  # the analytic engine's segment length without a controller (analytic.run)
 
 
 class Chunk(NamedTuple):
@@ -67,7 +66,7 @@ def refusal(sc: Scenario, engine: str) -> str:
 def _every(sc: Scenario) -> int:
     """Engine steps per control step of the whole run (ControlPort's ``every``)."""
     controller = sc.make_controller()
-    return _IDLE_EVERY if controller is None else sc.control_every(controller)
+    return analytic.IDLE_EVERY if controller is None else sc.control_every(controller)
 
 
 def chunk_steps(sc: Scenario, seconds: float = CHUNK_SECONDS) -> int:
@@ -106,7 +105,7 @@ def chunks(sc: Scenario, seconds: float = CHUNK_SECONDS, progress: bool = False)
     dev = sc.make_device()
     # The port's records are one chunk long; its controller is the whole run's (the same
     # control step: checked, since a fixed voltage's hold depends on the run's length).
-    port = ControlPort(dataclasses.replace(sc, duration=size * dt), dev, idle_every=_IDLE_EVERY)
+    port = ControlPort(dataclasses.replace(sc, duration=size * dt), dev, idle_every=analytic.IDLE_EVERY)
     if port.every != _every(sc):
         raise ValueError(f"a chunk of {size} steps changes the control step ({port.every} against "
                          f"{_every(sc)} steps): use longer chunks")

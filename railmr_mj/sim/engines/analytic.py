@@ -44,10 +44,14 @@ from railmr_mj.sim.engines.analytic_lateral import lateral_plant, lateral_setup,
 from railmr_mj.sim.scenario import MODELS, POSITION_LIMIT, RATE_LIMIT, Result, Scenario, SimulationDiverged
 from railmr_mj.vocabulary import PASSENGER_POINTS
 
-__all__ = ["run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers",
+__all__ = ["IDLE_EVERY", "run", "discretize_foh", "make_result", "segment", "advance_steps", "step_buffers",
            "control_loop",
            "Outputs", "outputs", "FullPlant", "full_plant", "lateral_input_columns",
            "full_diverged_detail"]
+
+# Engine steps per compiled call of a run without a controller (and so where its progress
+# updates): chunked runs and batches step in the same segments, bit for bit.
+IDLE_EVERY = 2000
 
 
 def discretize_foh(A: np.ndarray, Bu: np.ndarray, Bw: np.ndarray, dt: float):
@@ -208,7 +212,7 @@ def run(sc: Scenario, progress: bool = False) -> Result:
     Uf = np.zeros((T + 1, 4))
     dev = sc.make_device()
     dev.start(S @ X[0, :n], S @ X[0, n:])
-    port = ControlPort(sc, dev, idle_every=2000)
+    port = ControlPort(sc, dev, idle_every=IDLE_EVERY)
     kernel_force(dev.kernel, dev.state, dev.params, S @ X[0, :n], S @ X[0, n:], port.command,
                  dev.f_rest, U[0], Uf[0])
     ctl = port.compiled_loop()
@@ -475,7 +479,7 @@ def _run_full(sc: Scenario, progress: bool) -> Result:
     Uf = np.zeros((T + 1, 4))
     dev = sc.make_device()
     dev.start(S @ X[0, :n], S @ X[0, n:2 * n])
-    port = ControlPort(sc, dev, idle_every=2000)
+    port = ControlPort(sc, dev, idle_every=IDLE_EVERY)
     kernel_force(dev.kernel, dev.state, dev.params, S @ X[0, :n], S @ X[0, n:2 * n], port.command,
                  dev.f_rest, U[0], Uf[0])
     # The controller sees what it sees on the 9-DOF vehicle: the nine centre accelerations, and

@@ -44,6 +44,7 @@ from railmr_mj.model.track import wheelset_inputs
 from railmr_mj.sim.control_port import ControlPort
 from railmr_mj.sim.devices import KERNEL_PYTHON, Device, kernel_force
 from railmr_mj.sim.engines.analytic import (
+    IDLE_EVERY,
     controlled_segment,
     discretize_foh,
     make_result,
@@ -92,7 +93,6 @@ class RunFailure:
 
 
 _SHARED = ("params", "duration", "dt", "wheelset_input", "damper_substep", "device_name", "device_options")
-_IDLE_EVERY = 2000  # the single run's control port: steps per segment without a controller
 
 
 def batch_refusal(sc: Scenario) -> str | None:
@@ -344,7 +344,7 @@ def _set_up(i: int, sc: Scenario, mat, t, X, U, Uf, W, S, cmds) -> tuple[np.ndar
             cmds[i] = dev.saturate(np.asarray(ctl.step(0.0, np.zeros(9), np.zeros(4)), dtype=float))
         return w1, dev, None
     # The single run's own sequence: port (controller reset, records), first force, law.
-    port = ControlPort(sc, dev, idle_every=_IDLE_EVERY)
+    port = ControlPort(sc, dev, idle_every=IDLE_EVERY)
     kernel_force(dev.kernel, dev.state, dev.params, S @ X[i, 0, :m], S @ X[i, 0, m:],
                  port.command, dev.f_rest, U[i, 0], Uf[i, 0])
     if port.compiled_loop() is None:  # batch_refusal and the port disagree: a bug
