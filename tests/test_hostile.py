@@ -139,7 +139,7 @@ def test_parameter_files(railmr, kept_run, tmp_path, content, code, words):
     assert fingerprint(out) == before
 
 
-@pytest.mark.parametrize("target, words", [("/dev/zero", "not a regular file"), ("dir", "cannot read")])
+@pytest.mark.parametrize("target, words", [("/dev/zero", "not a regular file"), ("dir", "not a regular file")])
 def test_parameter_file_that_is_no_file(railmr, kept_run, tmp_path, target, words):
     out, before = kept_run
     path = target if target.startswith("/") else tmp_path
@@ -194,7 +194,7 @@ def test_track_file_checks(railmr, kept_run, tmp_path):
     os.symlink("/dev/zero", tmp_path / "zero.csv")
     assert_one_line(railmr("run", "--track", tmp_path / "zero.csv", "--out", out), 2, "not a regular file")
     (tmp_path / "d.csv").mkdir()
-    assert_one_line(railmr("run", "--track", tmp_path / "d.csv", "--out", out), 2, "cannot read")
+    assert_one_line(railmr("run", "--track", tmp_path / "d.csv", "--out", out), 2, "not a regular file")  # a folder
     short = csv_track(tmp_path / "short.csv", length=60.0)
     assert_one_line(railmr("run", "--track", short, "--duration", "2", "--out", out), 2, "at most")
     fine = csv_track(tmp_path / "fine.csv", length=100.0, spacing=0.01)
