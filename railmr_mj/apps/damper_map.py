@@ -58,6 +58,17 @@ def _best(g: np.ndarray) -> tuple[int, int, float] | None:
     return int(i), int(j), float(g[i, j])
 
 
+def _grid_dict(grid: "ResponseMap | ConditionMap") -> dict[str, Any]:
+    """The band grid's JSON keys, shared by a map and each of its response times' maps."""
+    best = grid.best_band()
+    return {"wb_rms": {k: v.tolist() for k, v in grid.wb.items()},
+            "gain_pct": {k: v.tolist() for k, v in grid.gain_pct.items()},
+            "zero_crossing_c_on": list(grid.zero_crossing),
+            "floor_limit_c_off": list(grid.floor_limit),
+            "best_band": None if best is None else {"c_off_index": best[0], "c_on_index": best[1],
+                                                    "gain_pct": best[2]}}
+
+
 @dataclass(frozen=True)
 class ResponseMap:
     """The map at one operating point and one response time ``tau`` (s): as
@@ -76,15 +87,7 @@ class ResponseMap:
         return _best(self.gain_pct["car"])
 
     def to_dict(self) -> dict[str, Any]:
-        best = self.best_band()
-        return {"tau_s": self.tau,
-                "wb_rms": {k: v.tolist() for k, v in self.wb.items()},
-                "gain_pct": {k: v.tolist() for k, v in self.gain_pct.items()},
-                "zero_crossing_c_on": list(self.zero_crossing),
-                "floor_limit_c_off": list(self.floor_limit),
-                "best_band": None if best is None else {"c_off_index": best[0], "c_on_index": best[1],
-                                                        "gain_pct": best[2]},
-                "marker_gain_pct": list(self.marker_gain_pct)}
+        return {"tau_s": self.tau, **_grid_dict(self), "marker_gain_pct": list(self.marker_gain_pct)}
 
 
 @dataclass(frozen=True)
@@ -123,16 +126,10 @@ class ConditionMap:
         return d
 
     def _base_dict(self) -> dict[str, Any]:
-        best = self.best_band()
         return {"condition": {**self.condition.to_dict(), "level_label": self.condition.level_label()},
                 "passive_best": {"csz": self.passive_best_csz, "wb_rms": dict(self.passive_best_wb)},
                 "unbounded": {"wb_rms": dict(self.unbounded_wb), "gain_pct": dict(self.unbounded_gain_pct)},
-                "wb_rms": {k: v.tolist() for k, v in self.wb.items()},
-                "gain_pct": {k: v.tolist() for k, v in self.gain_pct.items()},
-                "zero_crossing_c_on": list(self.zero_crossing),
-                "floor_limit_c_off": list(self.floor_limit),
-                "best_band": None if best is None else {"c_off_index": best[0], "c_on_index": best[1],
-                                                        "gain_pct": best[2]},
+                **_grid_dict(self),
                 "markers": [m.to_dict() for m in self.markers]}
 
 
