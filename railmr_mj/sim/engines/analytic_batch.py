@@ -250,20 +250,8 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise",
     disc = discretize_foh(ss.A, ss.B, ss.G, dt)
     X, U, Uf = np.zeros((n, T + 1, 2 * m)), np.zeros((n, T + 1, 4)), np.zeros((n, T + 1, 4))
     W = np.zeros((n, T + 1, 16))
-    rails: dict[int, np.ndarray] = {}
-    devices: dict[int, Device] = {}
     cmds = np.zeros((n, 4))
-    ports: dict[int, ControlPort] = {}
-    for i in live:
-        try:
-            rails[i], devices[i], port = _set_up(i, scenarios[i], mat, t, X, U, Uf, W, S, cmds)
-        except Exception as exc:  # "raise": the error as it is; else this run's own failure
-            if failed == "raise":
-                raise
-            errors[i] = exc
-            continue
-        if port is not None:
-            ports[i] = port
+    rails, devices, ports = _set_up_all(live, scenarios, mat, t, X, U, Uf, W, S, cmds, failed, errors)
     live = [i for i in live if i not in errors]
     if not live:
         return [_failure(i, errors[i], failed) for i in range(n)]
@@ -273,23 +261,9 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise",
                                             for i in range(n)]))
     fixed = np.array([i for i in live if i not in ports], dtype=np.int64)
     bad = np.full(n, -1)
-    if fixed.size and path == "vectorized":
-        threads = numba.get_num_threads()
-        bad[fixed] = step_together(fixed, blocks(fixed.size, threads), X, U, Uf, W, *disc, S,
-                                   d0.kernel, states, d0.params, cmds, dt, d0.nsub, d0.f_rest,
-                                   POSITION_LIMIT, RATE_LIMIT, threads)
-    elif fixed.size:
-        bad[fixed] = _step_all(fixed, X, U, Uf, W, *disc, S, d0.kernel, states, d0.params, cmds, dt,
-                               d0.nsub, d0.f_rest, POSITION_LIMIT, RATE_LIMIT)
-    limits, plant_out = (POSITION_LIMIT, RATE_LIMIT), (out.Co, out.D, out.H, out.Sx)
-
-    def call(i: int):
-        dev = (d0.kernel, states[i], d0.params, dt, d0.nsub, d0.f_rest)
-        return lambda: controlled_segment(0, T, X[i], U[i], Uf[i], W[i], disc, S, dev, limits,
-                                          plant_out, ports[i].compiled)
-    controlled = list(ports)
-    for i, (b, nonfinite) in zip(controlled, _run_threads([call(i) for i in controlled],
-                                                          numba.get_num_threads())):
+    if fixed.size:
+        bad[fixed] = _step_fixed(fixed, path, X, U, Uf, W, disc, S, d0, states, cmds, dt)
+    for i, (b, nonfinite) in _step_controlled(ports, T, X, U, Uf, W, disc, S, d0, states, out, dt):
         if nonfinite >= 0:
             error = ValueError(f"batched run {i}: {input_error(float(t[nonfinite]))}")
             if failed == "raise":
@@ -306,19 +280,64 @@ def run_batch(scenarios: Sequence[Scenario], failed: str = "raise",
     for i, dev in devices.items():
         dev.state[...] = states[i]  # each device ends in its run's state, as after a single run
     wall = (time.perf_counter() - start) / len(live)
-    results: list[Result | RunFailure | None] = []
-    for i, sc in enumerate(scenarios):
-        if i in errors:
-            results.append(_failure(i, errors[i], failed))
-            continue
+
+    def result(i: int, sc: Scenario) -> Result:
         if i in ports:
             ports[i].finish()
             vc, fd = ports[i].voltage_command, ports[i].force_desired
         else:
             vc, fd = np.tile(cmds[i], (T + 1, 1)), np.full((T + 1, 4), np.nan)
-        results.append(make_result(sc, ss, S, t, X[i], U[i], Uf[i], W[i], rails[i], devices[i], vc,
-                                   fd, wall, out))
-    return results
+        return make_result(sc, ss, S, t, X[i], U[i], Uf[i], W[i], rails[i], devices[i], vc, fd,
+                           wall, out)
+    return [_failure(i, errors[i], failed) if i in errors else result(i, sc)
+            for i, sc in enumerate(scenarios)]
+
+
+def _set_up_all(live: list[int], scenarios: Sequence[Scenario], mat, t, X, U, Uf, W, S, cmds,
+                failed: str, errors: dict[int, Exception]):
+    """Each live run's rails, device and (a controlled run's) control port, its rows of the
+    stacked arrays filled; a run whose set-up fails goes to ``errors`` (or raises, ``"raise"``)."""
+    rails: dict[int, np.ndarray] = {}
+    devices: dict[int, Device] = {}
+    ports: dict[int, ControlPort] = {}
+    for i in live:
+        try:
+            rails[i], devices[i], port = _set_up(i, scenarios[i], mat, t, X, U, Uf, W, S, cmds)
+        except Exception as exc:  # "raise": the error as it is; else this run's own failure
+            if failed == "raise":
+                raise
+            errors[i] = exc
+            continue
+        if port is not None:
+            ports[i] = port
+    return rails, devices, ports
+
+
+def _step_fixed(fixed: np.ndarray, path: str, X, U, Uf, W, disc, S, d0: Device, states, cmds,
+                dt: float) -> np.ndarray:
+    """Step the fixed-voltage runs ``fixed`` (their rows of the stacked arrays, in place) by
+    ``path``; per run the step where it diverged, else -1."""
+    if path == "vectorized":
+        threads = numba.get_num_threads()
+        return step_together(fixed, blocks(fixed.size, threads), X, U, Uf, W, *disc, S, d0.kernel,
+                             states, d0.params, cmds, dt, d0.nsub, d0.f_rest, POSITION_LIMIT,
+                             RATE_LIMIT, threads)
+    return _step_all(fixed, X, U, Uf, W, *disc, S, d0.kernel, states, d0.params, cmds, dt, d0.nsub,
+                     d0.f_rest, POSITION_LIMIT, RATE_LIMIT)
+
+
+def _step_controlled(ports: dict[int, ControlPort], T: int, X, U, Uf, W, disc, S, d0: Device,
+                     states, out, dt: float) -> list[tuple[int, tuple[int, int]]]:
+    """Each controlled run's whole run, one compiled call per run over the numba threads:
+    (run, (step where it diverged or -1, step of a non-finite input or -1)) in ``ports``' order."""
+    limits, plant_out = (POSITION_LIMIT, RATE_LIMIT), (out.Co, out.D, out.H, out.Sx)
+
+    def call(i: int):
+        dev = (d0.kernel, states[i], d0.params, dt, d0.nsub, d0.f_rest)
+        return lambda: controlled_segment(0, T, X[i], U[i], Uf[i], W[i], disc, S, dev, limits,
+                                          plant_out, ports[i].compiled)
+    controlled = list(ports)
+    return list(zip(controlled, _run_threads([call(i) for i in controlled], numba.get_num_threads())))
 
 
 def _failure(i: int, error: Exception, failed: str) -> RunFailure | None:
