@@ -30,6 +30,8 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m pytest -q -n auto --dist worksteal --durations=15 -m "not slow"
 
+# One BLAS thread, as `railmr` runs (railmr_mj/apps/launch.py), unless the caller sets it.
+bench: export OPENBLAS_NUM_THREADS ?= 1
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_engines.py --engines analytic,mujoco
 	$(VENV)/bin/python benchmarks/bench_controllers.py
